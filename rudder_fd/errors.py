@@ -1,0 +1,18 @@
+"""Domain errors of rudder_fd. The CLI prints them as one ``ERROR: ...`` line."""
+from __future__ import annotations
+
+
+class RudderFdError(Exception):
+    """Base of every error rudder_fd raises on purpose (bad input, bad file)."""
+
+
+class ScenarioError(RudderFdError, ValueError):
+    """A scenario name, file, field or ``--fault`` spec is invalid; the message names the field."""
+
+
+class VehicleError(RudderFdError, ValueError):
+    """A vehicle file is missing, malformed or out of range; the message names the field."""
+
+
+class BagError(RudderFdError):
+    """A bag cannot be written or read (exists already, wrong layout, missing topic)."""

@@ -16,9 +16,11 @@ export PYTHONWARNINGS := ignore::DeprecationWarning:torch.jit
 venv: $(STAMP)
 
 # torch==2.13.0 is pinned: it is the CPU build on this kind of machine; others pull CUDA.
+# setuptools>=70.1 ships bdist_wheel, which the --no-build-isolation editable install needs
+# (a fresh venv may come with an older setuptools and no wheel package).
 $(STAMP): setup.py setup.cfg requirements.txt
 	$(PYTHON) -m venv $(VENV)
-	$(PIP) install --quiet --upgrade pip
+	$(PIP) install --quiet --upgrade pip 'setuptools>=70.1'
 	$(PIP) install --quiet -r requirements.txt
 	$(PIP) install --quiet --no-deps --no-build-isolation -e .
 	touch $@
@@ -37,4 +39,4 @@ bench: $(STAMP)
 	$(PY) -m rudder_fd.bench.simulate_rtf --duration 3600
 
 clean:
-	rm -rf $(VENV) build .pytest_cache
+	rm -rf $(VENV) build install log .pytest_cache .hypothesis *.egg-info

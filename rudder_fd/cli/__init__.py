@@ -1,0 +1,103 @@
+"""The ``rudder-fd`` command: one entry point, one module per subcommand.
+
+Each subcommand lives in ``rudder_fd/cli/<name>.py`` and exposes
+
+- ``register(subparsers) -> argparse.ArgumentParser``: add its parser (help text with
+  examples in an epilog). Keep it cheap: import heavy modules (torch, rclpy) in ``run``.
+- ``run(args: argparse.Namespace) -> int``: do the work and return the exit code.
+
+Errors meant for the user are :class:`rudder_fd.errors.RudderFdError`; :func:`main` prints
+them as one ``ERROR: ...`` line on stderr and returns 2. Anything else is a bug and keeps
+its traceback.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+import warnings
+from typing import TYPE_CHECKING
+
+from rudder_fd import __version__
+from rudder_fd.errors import RudderFdError
+
+if TYPE_CHECKING:
+    from collections.abc import Callable, Sequence
+
+# Subcommand modules under rudder_fd/cli/, in the order `--help` lists them.
+COMMANDS: tuple[str, ...] = ('simulate', 'info')
+
+EXIT_USAGE = 2  # bad arguments or a RudderFdError, as argparse uses for usage errors
+EXIT_INTERRUPTED = 130  # 128 + SIGINT
+
+DESCRIPTION = """\
+rudder_fd watches an AUV's sensor stream and tells which of its four fins (top, bottom,
+port, starboard) failed, what kind of fault it is, how serious, and what the vehicle
+should do, after the Sailfish-210 SVD-LSTM method. It also simulates missions with
+injected fin faults and writes them as rosbag2 bags.
+"""
+
+EPILOG = """\
+examples:
+  rudder-fd simulate --scenario healthy_survey --duration 600 --seed 1 --out bags/healthy
+  rudder-fd simulate --scenario healthy_survey --duration 600 --seed 2 \\
+      --fault starboard:deflection:-15@300 --out bags/starboard_down_15
+  rudder-fd info bags/starboard_down_15
+  rudder-fd <command> --help      options and examples of one command
+"""
+
+
+def _quiet_torchscript_warnings() -> None:
+    """Hide torch's TorchScript deprecation notices; they are about torch, not the user's data."""
+    for category in (DeprecationWarning, FutureWarning, UserWarning):
+        warnings.filterwarnings('ignore', message=r'.*TorchScript', category=category)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Return the top-level parser with every subcommand of :data:`COMMANDS` registered."""
+    parser = argparse.ArgumentParser(
+        prog='rudder-fd',
+        description=DESCRIPTION,
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument('--version', action='version', version=f'%(prog)s {__version__}')
+    subparsers = parser.add_subparsers(dest='command', metavar='<command>', title='commands')
+    for name in COMMANDS:
+        module = importlib.import_module(f'{__name__}.{name}')
+        subparser = module.register(subparsers)
+        subparser.set_defaults(run=module.run)
+    return parser
+
+
+def _exit_code(exc: SystemExit) -> int:
+    """Map argparse's ``SystemExit`` (``--help``, ``--version``, usage errors) to an int."""
+    if exc.code is None:
+        return 0
+    return exc.code if isinstance(exc.code, int) else EXIT_USAGE
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``rudder-fd`` with ``argv`` (default ``sys.argv[1:]``) and return the exit code."""
+    _quiet_torchscript_warnings()
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:
+        return _exit_code(exc)
+    run: Callable[[argparse.Namespace], int] | None = getattr(args, 'run', None)
+    if run is None:
+        parser.print_help(sys.stderr)
+        return EXIT_USAGE
+    try:
+        return run(args)
+    except RudderFdError as exc:
+        message = ' '.join(str(exc).split()) or type(exc).__name__
+        print(f'ERROR: {message}', file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        return EXIT_INTERRUPTED
+
+
+if __name__ == '__main__':
+    sys.exit(main())

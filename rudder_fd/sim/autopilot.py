@@ -84,8 +84,9 @@ class Autopilot:
         self._i_heading = 0.0
         self._i_speed = 0.0
 
-    def step(self, m: Measurement, sp: Reference, dt: float) -> tuple[np.ndarray, float]:
-        """One control step.
+    def step(self, m: Measurement, sp: Reference, dt: float,
+             yaw_command: float | None = None) -> tuple[np.ndarray, float]:
+        """One control step; ``yaw_command`` (rad of virtual deflection) opens the heading loop.
 
         Returns
         -------
@@ -106,6 +107,8 @@ class Autopilot:
             lim = 0.1 / g.heading_ki_per_s
             self._i_heading = min(max(self._i_heading + e_psi * dt, -lim), lim)
         c_n = g.heading_kp * e_psi + g.heading_ki_per_s * self._i_heading - g.heading_kd_s * m.r
+        if yaw_command is not None:
+            c_n = yaw_command
         c_k = -g.roll_kp * m.roll - g.roll_kd_s * m.p
 
         fins = self.allocation @ np.array([c_k, c_m, c_n])

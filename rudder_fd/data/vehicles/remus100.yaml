@@ -28,9 +28,9 @@ damping:
   X_uu: -1.62                 # kg/m
   Y_vv: -131.0                # kg/m  (cross-flow drag)
   Z_ww: -131.0                # kg/m
-  K_pp: -0.0013               # kg m^2
-  M_qq: -9.40                 # kg m^2 (Prestero's tuned appendix value is -188; fins here add pitch damping)
-  N_rr: -9.40                 # kg m^2
+  K_pp: -0.13                 # kg m^2  Prestero appendix (tuned to trials); table value -0.0013
+  M_qq: -188.0                # kg m^2  Prestero appendix (tuned to trials); table value -9.40
+  N_rr: -94.0                 # kg m^2  Prestero appendix (tuned to trials); table value -9.40
   Y_rr: 0.632                 # kg
   Z_qq: -0.632                # kg
   M_ww: 3.18                  # kg

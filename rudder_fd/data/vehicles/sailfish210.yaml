@@ -29,13 +29,13 @@ added_mass:                     # scaled from REMUS
   Z_qdot: -9.661                # kg m
   M_wdot: -9.661                # kg m
   N_vdot: 9.661                 # kg m
-damping:                        # scaled from REMUS
+damping:                        # scaled from REMUS (K_pp, M_qq, N_rr from Prestero's tuned appendix values)
   X_uu: -3.614                  # kg/m
   Y_vv: -292.2                  # kg/m
   Z_ww: -292.2                  # kg/m
-  K_pp: -0.00333                # kg m^2
-  M_qq: -206.3                  # kg m^2
-  N_rr: -206.3                  # kg m^2
+  K_pp: -0.333                  # kg m^2
+  M_qq: -4127.                  # kg m^2
+  N_rr: -2063.                  # kg m^2
   Y_rr: 6.474                   # kg
   Z_qq: -6.474                  # kg
   M_ww: 15.2                    # kg

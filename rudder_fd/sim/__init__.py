@@ -1,0 +1,1 @@
+"""AUV simulator: vehicle model, scenarios, guidance and fault injection."""

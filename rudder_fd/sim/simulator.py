@@ -37,6 +37,11 @@ PHYSICS_HZ = 100.0
 DT = 1.0 / PHYSICS_HZ
 
 
+def step_time(step: int) -> float:
+    """Time (s) of physics step ``step``; one expression so equal instants compare equal."""
+    return step / PHYSICS_HZ
+
+
 def period_steps(rate_hz: float) -> int:
     """A topic's rate as a whole number of physics steps between messages (>= 1)."""
     return max(1, round(PHYSICS_HZ / rate_hz))
@@ -102,7 +107,7 @@ class Simulator:
         last_u = x[6]
         step = 0
         while step < n_total:
-            t = step * DT
+            t = step_time(step)
             ref = guidance.reference(t, x[0], x[1])
             cmd, n_cmd = autopilot.step(meas, ref, tick_dt)
             yield FinCommandSample(t, tuple(cmd.tolist()))
@@ -166,26 +171,31 @@ class Simulator:
     def _sense(self, rows: np.ndarray, first_step: int) -> list[Sample]:
         """Sensor samples due within ``rows`` (physics steps first_step ... first_step + len - 1)."""
         steps = first_step + np.arange(rows.shape[0])
-        found: list[tuple[float, int, Sample]] = []
-        for k in np.flatnonzero(steps % self._p_ahrs == 0):
-            found.append((rows[k, dyn.C_T], 0, self._ahrs(rows[k])))
-        for k in np.flatnonzero(steps % self._p_dvl == 0):
-            dvl = self._dvl(rows[k])
-            if dvl is not None:
-                found.append((rows[k, dyn.C_T], 1, dvl))
         sens = self.vehicle.sensors
-        for k in np.flatnonzero(steps % self._p_prop == 0):
-            n = rows[k, dyn.C_X + dyn.IX_N] + self._rng_prop.normal(0.0, sens.propeller_noise_rps)
-            found.append((rows[k, dyn.C_T], 2, PropellerSample(rows[k, dyn.C_T], n)))
-        for k in np.flatnonzero(steps % self._p_cur == 0):
-            amps = rows[k, dyn.C_CURRENT:dyn.C_CURRENT + 4] + self._rng_cur.normal(0.0, sens.current_noise_a, 4)
-            found.append((rows[k, dyn.C_T], 3, FinCurrentSample(rows[k, dyn.C_T], tuple(np.maximum(amps, 0.0).tolist()))))
-        for k in np.flatnonzero(steps % self._p_truth == 0):
-            found.append((rows[k, dyn.C_T], 4, truth_sample(rows[k])))
+        found: list[tuple[float, int, Sample]] = []
+
+        def due(period: int):
+            for k in np.flatnonzero(steps % period == 0):
+                yield rows[k], step_time(int(steps[k]))
+
+        for row, t in due(self._p_ahrs):
+            found.append((t, 0, self._ahrs(row, t)))
+        for row, t in due(self._p_dvl):
+            dvl = self._dvl(row, t)
+            if dvl is not None:
+                found.append((t, 1, dvl))
+        for row, t in due(self._p_prop):
+            n = row[dyn.C_X + dyn.IX_N] + self._rng_prop.normal(0.0, sens.propeller_noise_rps)
+            found.append((t, 2, PropellerSample(t, float(n))))
+        for row, t in due(self._p_cur):
+            amps = row[dyn.C_CURRENT:dyn.C_CURRENT + 4] + self._rng_cur.normal(0.0, sens.current_noise_a, 4)
+            found.append((t, 3, FinCurrentSample(t, tuple(np.maximum(amps, 0.0).tolist()))))
+        for row, t in due(self._p_truth):
+            found.append((t, 4, truth_sample(row, t)))
         found.sort(key=lambda item: (item[0], item[1]))
         return [s for _, _, s in found]
 
-    def _ahrs(self, row: np.ndarray) -> AhrsSample:
+    def _ahrs(self, row: np.ndarray, t: float) -> AhrsSample:
         x = row[dyn.C_X:dyn.C_X + dyn.N_STATE]
         phi, theta = x[3], x[4]
         u, v, w, p, q, r = x[6:12]
@@ -199,11 +209,11 @@ class Simulator:
         att = x[3:6] + self._att_bias + self._att_sigma * noise[:3]
         rates = x[9:12] + self._gyro_bias + math.radians(s.ahrs_gyro_noise_deg_s) * noise[3:6]
         f = f + self._acc_bias + s.ahrs_accel_noise_mps2 * noise[6:9]
-        return AhrsSample(row[dyn.C_T], float(att[0]), float(att[1]), wrap_angle(float(att[2])),
+        return AhrsSample(t, float(att[0]), float(att[1]), wrap_angle(float(att[2])),
                           float(rates[0]), float(rates[1]), float(rates[2]),
                           float(f[0]), float(f[1]), float(f[2]))
 
-    def _dvl(self, row: np.ndarray) -> DvlSample | None:
+    def _dvl(self, row: np.ndarray, t: float) -> DvlSample | None:
         s, rng = self.vehicle.sensors, self._rng_dvl
         if self._dvl_drop_left > 0:
             self._dvl_drop_left -= 1
@@ -217,12 +227,12 @@ class Simulator:
         vel = row[dyn.C_X + 6:dyn.C_X + 9]
         sigma = s.dvl_noise_fraction * float(np.linalg.norm(vel)) + s.dvl_noise_floor_mps
         vel = vel + sigma * rng.standard_normal(3)
-        return DvlSample(row[dyn.C_T], float(vel[0]), float(vel[1]), float(vel[2]))
+        return DvlSample(t, float(vel[0]), float(vel[1]), float(vel[2]))
 
 
-def truth_sample(row: np.ndarray) -> TruthSample:
-    """Ground truth from one output row of :func:`rudder_fd.sim.dynamics.advance`."""
+def truth_sample(row: np.ndarray, t: float) -> TruthSample:
+    """Ground truth at time ``t`` from one output row of :func:`rudder_fd.sim.dynamics.advance`."""
     x = row[dyn.C_X:dyn.C_X + dyn.N_STATE].tolist()
-    return TruthSample(float(row[dyn.C_T]), x[0], x[1], x[2], x[3], x[4], wrap_angle(x[5]),
+    return TruthSample(t, x[0], x[1], x[2], x[3], x[4], wrap_angle(x[5]),
                        x[6], x[7], x[8], x[9], x[10], x[11],
                        tuple(row[dyn.C_BLADE:dyn.C_BLADE + 4].tolist()))

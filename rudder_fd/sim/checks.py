@@ -86,10 +86,10 @@ def fault_moment_table(vehicle: Vehicle, speed_mps: float | None = None,
 
 def format_fault_moment_table(rows: list[FaultMoment]) -> str:
     """The table as text: fin, offset, K / M / N in N m with their signs."""
-    lines = [f'{"fin":<10} {"offset":>9}  {"fK (roll)":>14} {"fM (pitch)":>14} {"fN (yaw)":>14}']
+    lines = [f'{"fin":<10} {"offset (deg)":<15}{"fK (roll)":>14} {"fM (pitch)":>14} {"fN (yaw)":>14}']
     for r in rows:
         s = r.signs()
-        lines.append(f'{r.fin:<10} {r.offset_deg:+5.0f} {r.direction.value:<4}'
+        lines.append(f'{r.fin:<10} {r.offset_deg:+4.0f} {r.direction.value:<10}'
                      f'{r.K:+9.2f} {s[0]:>4} {r.M:+9.2f} {s[1]:>4} {r.N:+9.2f} {s[2]:>4}')
     return '\n'.join(lines)
 

@@ -36,7 +36,7 @@ test: $(STAMP)
 	$(PY) -m pytest -q test
 
 bench: $(STAMP)
-	$(PY) -m rudder_fd.bench.simulate_rtf --duration 3600
+	rm -rf build/bench && $(VENV)/bin/rudder-fd simulate --duration 3600 --seed 1 --out build/bench/h1
 
 clean:
 	rm -rf $(VENV) build install log .pytest_cache .hypothesis *.egg-info

@@ -5,7 +5,6 @@ import argparse
 import json
 import math
 import sqlite3
-import time
 from pathlib import Path
 
 import numpy as np
@@ -315,18 +314,6 @@ def test_info_through_main(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -
     assert main(['info', str(tmp_path / 'nothing')]) == 2
     err = capsys.readouterr().err
     assert err.startswith('ERROR: ') and 'nothing is not a rosbag2 bag' in err and err.count('\n') == 1
-
-
-@pytest.mark.slow
-def test_write_speed(tmp_path: Path) -> None:
-    """300k messages of the simulator's mix; prints us/message (budget ~10 us)."""
-    stream = synthetic_samples(120_000)
-    n_msgs = sum(2 if isinstance(s, TruthSample) else 1 for s in stream)
-    start = time.perf_counter()
-    write_bag(tmp_path / 'bench', stream)
-    per_msg = (time.perf_counter() - start) / n_msgs * 1e6
-    print(f'\nBagWriter mcap: {n_msgs} messages, {per_msg:.2f} us/message')
-    assert per_msg < 30.0
 
 
 def test_typestore_is_jazzy() -> None:

@@ -196,3 +196,21 @@ def test_same_seed_same_samples_other_seed_differs():
     c = list(Simulator(sc, seed=12).run())
     assert a == b
     assert a != c
+
+
+def test_x_layout_vehicle_flies_and_each_fin_acts_on_pitch_and_yaw():
+    base = load_vehicle('sailfish210')
+    data = {'name': 'sailfish_x', **{k: _as_dict(getattr(base, k)) for k in
+                                     ('hull', 'added_mass', 'damping', 'fins', 'propeller',
+                                      'servo_current', 'sensors', 'autopilot')}}
+    data['fins']['layout'] = 'x'
+    v = vehicle_from_dict(data, 'x.yaml')
+    for row in fault_moment_table(v):
+        signs = row.signs()
+        assert '~0' not in signs, row           # at 45 deg every fin moves roll, pitch and yaw
+        assert abs(row.M) == pytest.approx(abs(row.N), rel=0.05)
+    sc = load_scenario('healthy_turns').with_duration(200.0)
+    truth = [s for s in Simulator(sc, seed=9, vehicle=v).run() if isinstance(s, TruthSample)]
+    depth_err = [abs(s.z - sc.mission.depth_m) for s in truth if s.t > 30.0]
+    assert max(depth_err) < 1.0
+    assert abs(math.degrees(truth[-1].yaw) - math.degrees(truth[0].yaw)) > 10.0

@@ -16,3 +16,7 @@ class VehicleError(RudderFdError, ValueError):
 
 class BagError(RudderFdError):
     """A bag cannot be written or read (exists already, wrong layout, missing topic)."""
+
+
+class ModelError(RudderFdError):
+    """A model file is missing, unreadable, or its metadata does not match what is asked of it."""

@@ -1,0 +1,66 @@
+"""A bag's five monitor inputs as plain samples, in log-time order (what train / analyze read)."""
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Callable, Iterator, Mapping
+from typing import Any
+
+import msg_adapters as ma
+from rudder_fd.bag.reader import Bag
+from rudder_fd.errors import BagError
+from rudder_fd.samples import Sample
+
+INPUT_STREAMS: dict[str, str] = {
+    'ahrs': 'the AHRS (sensor_msgs/Imu)',
+    'dvl': 'the DVL (geometry_msgs/TwistWithCovarianceStamped, TwistStamped or nav_msgs/Odometry)',
+    'thruster': 'the propeller speed (sensor_msgs/JointState)',
+    'rudder_command': 'the fin commands (sensor_msgs/JointState)',
+    'rudder_current': 'the fin currents (sensor_msgs/JointState)',
+}
+"""Stream name -> what it carries, for error messages."""
+
+
+def _converters(origin: int) -> dict[str, Callable[[Any], Sample]]:
+    return {
+        'ahrs': lambda m: ma.imu_to_ahrs(m, time_origin_ns=origin),
+        'dvl': lambda m: ma.twist_to_dvl(m, time_origin_ns=origin),
+        'thruster': lambda m: ma.joint_state_to_propeller(m, time_origin_ns=origin),
+        'rudder_command': lambda m: ma.joint_state_to_fin_command(m, time_origin_ns=origin),
+        'rudder_current': lambda m: ma.joint_state_to_fin_current(m, time_origin_ns=origin),
+    }
+
+
+class BagSamples:
+    """Iterate the monitor inputs of ``bag`` as samples; bad messages are skipped and counted.
+
+    Parameters
+    ----------
+    bag : an open bag
+    topics : stream name -> topic, overriding what the bag recorded (default: the bag's
+        ``stream_topics``, i.e. the simulator's names)
+
+    Raises
+    ------
+    BagError
+        a required input topic is not in the bag (the message says which).
+    """
+
+    def __init__(self, bag: Bag, topics: Mapping[str, str] | None = None) -> None:
+        self.bag = bag
+        names = {**bag.stream_topics, **(topics or {})}
+        self.topics = {stream: names[stream] for stream in INPUT_STREAMS}
+        for stream, topic in self.topics.items():
+            if topic not in bag.topics:
+                raise BagError(f'bag {bag.path} has no topic {topic} ({INPUT_STREAMS[stream]}); '
+                               f'its topics are {", ".join(bag.topics)}')
+        self.dropped: Counter[str] = Counter()
+
+    def __iter__(self) -> Iterator[Sample]:
+        convert = _converters(self.bag.time_origin_ns)
+        by_topic = {topic: (stream, convert[stream]) for stream, topic in self.topics.items()}
+        for message in self.bag.messages(list(by_topic)):
+            stream, fn = by_topic[message.topic]
+            try:
+                yield fn(message.msg)
+            except (ma.AdapterError, AttributeError, TypeError, ValueError):
+                self.dropped[stream] += 1

@@ -1,0 +1,243 @@
+"""Persistence window, CUSUM and rudder-current detectors (paper sections 3.5.1-3.5.2, 4.2-4.3)."""
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from rudder_fd.detectors import (CurrentFaultDetector, CurrentLoadModel, CusumDetector,
+                                 PersistenceDetector, fit_current_model, transient_mask)
+from rudder_fd.diagnosis import FaultType
+from rudder_fd.fins import FINS
+
+RATE = 10.0
+
+
+# -- persistence ------------------------------------------------------------------------------
+
+def test_persistence_step_alarms_on_the_needed_tick_and_clears():
+    det = PersistenceDetector(RATE)  # 50-tick window, 40 needed
+    assert (det.window_ticks, det.need) == (50, 40)
+    first = [k for k in range(100) if det.update([True, False, False, False])[0]]
+    assert first[0] == 39  # the 40th outside tick
+    assert det.counts == (50, 0, 0, 0)
+    cleared = next(k for k in range(100) if not det.update([False] * 4)[0])
+    assert cleared == 10  # count 50 - 11 = 39 < 40 on the 11th inside tick
+
+
+def test_persistence_counts_a_fraction_not_a_run():
+    det = PersistenceDetector(RATE)
+    out = [det.update([k % 5 != 0] * 4)[0] for k in range(200)]  # 4 of every 5 outside
+    assert not any(out[:49])
+    assert all(out[60:])
+    det.reset()
+    out = [det.update([k % 5 < 3] * 4)[0] for k in range(200)]  # 3 of every 5: 60 %
+    assert not any(out)
+
+
+def test_persistence_channels_are_independent_and_validated():
+    det = PersistenceDetector(RATE, window_s=1.0, fraction=0.5, channels=2)
+    for _ in range(5):
+        res = det.update([True, False])
+    assert res == (True, False)
+    with pytest.raises(ValueError, match='expected 2 flags'):
+        det.update([True])
+    with pytest.raises(ValueError, match='fraction'):
+        PersistenceDetector(RATE, fraction=0.0)
+
+
+# -- CUSUM ------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize('z', [1.8, 2.0, 2.5, 3.0, 5.0, -3.0, -10.0])
+def test_cusum_step_delay_matches_closed_form(z):
+    det = CusumDetector()
+    k = next(k for k in range(1, 1000) if det.update([z, 0.0, 0.0, 0.0])[0].alarm)
+    assert k == det.expected_delay_ticks(z)
+    approx = det.h / (min(abs(z), det.z_clip) - 1 - det.drift)
+    assert abs(k - approx) <= 1
+    assert det.update([z, 0.0, 0.0, 0.0])[0].sign == (1 if z > 0 else -1)
+
+
+def test_cusum_is_quiet_on_an_hour_of_white_noise_inside_the_band():
+    rng = np.random.default_rng(2024)
+    det = CusumDetector()
+    z = rng.normal(0.0, 1.0 / 1.96, size=(36_000, 4))  # 95 % of ticks inside the band
+    alarms = sum(o.alarm for row in z for o in det.update(row))
+    assert alarms == 0
+    assert max(det.g_pos + det.g_neg) < det.h
+
+
+def test_cusum_ignores_isolated_spikes_and_releases_after_a_fault():
+    det = CusumDetector(channels=1)
+    for k in range(3000):
+        assert not det.update([50.0 if k % 20 == 0 else 0.0])[0].alarm
+    for _ in range(600):
+        det.update([6.0])
+    assert det.g_pos == (det.cap,)
+    released = next(k for k in range(1, 100) if not det.update([0.0])[0].alarm)
+    assert released == math.ceil((det.cap - det.h) / (1 + det.drift))
+
+
+def test_cusum_holds_on_missing_values():
+    det = CusumDetector(channels=1)
+    for _ in range(3):
+        det.update([3.0])
+    before = det.g_pos
+    det.update([float('nan')])
+    assert det.g_pos == before
+
+
+def test_cusum_validates():
+    with pytest.raises(ValueError, match='z_clip'):
+        CusumDetector(z_clip=1.2)
+    with pytest.raises(ValueError, match='cap'):
+        CusumDetector(h=8.0, cap=4.0)
+    with pytest.raises(ValueError, match='expected 4 values'):
+        CusumDetector().update([0.0])
+
+
+# -- rudder current ---------------------------------------------------------------------------
+
+IDLE, GAIN = 0.05, 0.4345  # A; A per (m/s)^2 per rad: 3 A/(N m) * 0.012 m * 12.07 kg/m (Sailfish-210)
+MODEL = CurrentLoadModel(FINS, (IDLE,) * 4, (GAIN,) * 4, (0.01,) * 4, (1000,) * 4)
+
+
+def _run(det, currents, commands, speed=2.0, t0=0.0):
+    """Feed rows; return the list of per-tick states."""
+    return [det.update(t0 + k / RATE, currents[k], commands[k], speed) for k in range(len(currents))]
+
+
+def test_jam_is_detected_after_the_hold():
+    n = 100
+    cur = np.full((n, 4), 0.06)
+    cur[30:60, 2] = 2.5  # port fin stalled from t = 3.0 s for 3 s
+    cmd = np.zeros((n, 4))
+    cmd[:, 2] = math.radians(10.0)
+    states = _run(CurrentFaultDetector(RATE, load_model=None), cur, cmd)
+    first = next(k for k, s in enumerate(states) if s[2] is not None)
+    assert first == 50  # 3.0 s + 2.0 s hold
+    ev = states[first][2]
+    assert (ev.fin, ev.type, ev.onset_s, ev.detect_s) == ('port', FaultType.JAM, 3.0, 5.0)
+    assert ev.type == 'jam'
+    assert all(s[2] is not None for s in states[50:60])
+    assert all(s[2] is None for s in states[60:])
+    assert all(s[i] is None for s in states for i in (0, 1, 3))
+
+
+def test_faster_jam_hold_is_a_parameter():
+    cur = np.full((40, 4), 2.5)
+    states = _run(CurrentFaultDetector(RATE, load_model=None, jam_hold_s=0.5), cur, np.zeros((40, 4)))
+    assert next(k for k, s in enumerate(states) if s[0] is not None) == 5
+
+
+def test_healthy_high_load_and_start_spikes_are_never_a_jam():
+    rng = np.random.default_rng(3)
+    n = 600
+    cur = 0.9 + rng.normal(0.0, 0.01, (n, 4))
+    cur[::50] = 1.9  # start spikes
+    cmd = np.full((n, 4), math.radians(30.0))
+    states = _run(CurrentFaultDetector(RATE, load_model=MODEL), cur, cmd)
+    assert all(s == (None,) * 4 for s in states)
+
+
+def _step_command(n, deg, at=10):
+    cmd = np.zeros((n, 4))
+    cmd[at:, 3] = math.radians(deg)
+    return cmd
+
+
+def test_blade_off_detected_at_15_deg_and_2_mps():
+    rng = np.random.default_rng(4)
+    n = 80
+    cur = IDLE + rng.normal(0.0, 0.01, (n, 4))  # no load at all on any fin
+    cur[10:13, 3] += 1.0  # start spike of the commanded fin
+    states = _run(CurrentFaultDetector(RATE, load_model=MODEL), cur, _step_command(n, 15.0))
+    first = next(k for k, s in enumerate(states) if s[3] is not None)
+    # step at tick 10 (1.0 s): 0.5 s transient skipped, then 1.5 s held
+    assert first == 30
+    ev = states[first][3]
+    assert (ev.type, ev.onset_s, ev.detect_s) == (FaultType.BLADE_OFF, 1.5, 3.0)
+    assert all(s[3] is not None for s in states[30:])
+    assert all(s[i] is None for s in states for i in range(3))  # commanded 0: cannot judge
+
+
+def test_healthy_loaded_fin_is_not_blade_off():
+    rng = np.random.default_rng(5)
+    n = 300
+    cmd = _step_command(n, 15.0)
+    cur = IDLE + GAIN * 4.0 * np.abs(cmd) + rng.normal(0.0, 0.01, (n, 4))
+    cur[10:14, 3] = IDLE  # servo still on its way: no load yet (transient)
+    states = _run(CurrentFaultDetector(RATE, load_model=MODEL), cur, cmd)
+    assert all(s == (None,) * 4 for s in states)
+
+
+def test_blade_off_not_judged_when_expected_load_is_below_the_floor():
+    rng = np.random.default_rng(6)
+    n = 300
+    cur = IDLE + rng.normal(0.0, 0.01, (n, 4))
+    states = _run(CurrentFaultDetector(RATE, load_model=MODEL), cur, _step_command(n, 1.0))
+    assert all(s == (None,) * 4 for s in states)  # expected load 0.03 A < 0.05 A floor
+
+
+def test_blade_off_needs_expected_load_well_above_model_spread():
+    noisy = CurrentLoadModel(FINS, (IDLE,) * 4, (GAIN,) * 4, (0.1,) * 4, (1000,) * 4)
+    n = 300
+    cur = np.full((n, 4), IDLE)
+    states = _run(CurrentFaultDetector(RATE, load_model=noisy), cur, _step_command(n, 15.0))
+    assert all(s[3] is None for s in states)  # expected 0.45 A < 5 x 0.1 A
+
+
+def test_frequent_command_changes_keep_blade_off_undecided():
+    n = 300
+    cmd = np.zeros((n, 4))
+    cmd[:, 3] = np.radians(np.where((np.arange(n) // 15) % 2 == 0, 15.0, -15.0))  # flips every 1.5 s
+    cur = np.full((n, 4), IDLE)
+    states = _run(CurrentFaultDetector(RATE, load_model=MODEL), cur, cmd)
+    assert all(s[3] is None for s in states)  # 1.0 s judged between flips < 1.5 s hold
+
+
+def test_current_detector_validates_and_resets():
+    det = CurrentFaultDetector(RATE, load_model=None)
+    det.update(1.0, [2.5] * 4, [0.0] * 4, 2.0)
+    with pytest.raises(ValueError, match='backwards'):
+        det.update(0.5, [2.5] * 4, [0.0] * 4, 2.0)
+    det.reset()
+    assert det.update(0.5, [0.1] * 4, [0.0] * 4, 2.0) == (None,) * 4
+    with pytest.raises(ValueError, match='stall_fraction'):
+        CurrentFaultDetector(RATE, load_model=None, stall_fraction=1.5)
+
+
+def test_transient_mask_matches_the_online_rule():
+    cmd = _step_command(30, 5.0, at=10)
+    mask = transient_mask(cmd, RATE)
+    assert mask[:5, 3].all() and not mask[5:10, 3].any()
+    assert mask[10:15, 3].all() and not mask[15:, 3].any()
+
+
+def test_fit_current_model_recovers_idle_and_gain():
+    rng = np.random.default_rng(8)
+    n = 4000
+    idle = np.array([0.05, 0.06, 0.07, 0.08])
+    gain = np.array([0.43, 0.40, 0.30, 0.45])
+    cmd = np.repeat(rng.uniform(-0.4, 0.4, (n // 20, 4)), 20, axis=0)  # held 2 s each
+    speed = np.repeat(rng.uniform(1.0, 2.5, n // 20), 20)
+    cur = idle + gain * speed[:, None] ** 2 * np.abs(cmd) + rng.normal(0.0, 0.01, (n, 4))
+    change = np.vstack([np.ones((1, 4), bool), np.abs(np.diff(cmd, axis=0)) > math.radians(1.0)])
+    cur[change] += 1.0  # start spikes on every step, which the fit must skip
+    model = fit_current_model(cur, cmd, speed, rate_hz=RATE)
+    np.testing.assert_allclose(model.idle_a, idle, atol=0.003)
+    np.testing.assert_allclose(model.gain, gain, rtol=0.02)
+    np.testing.assert_allclose(model.residual_std_a, 0.01, rtol=0.1)
+    assert CurrentLoadModel.from_dict(json.loads(json.dumps(model.to_dict()))) == model
+    np.testing.assert_allclose(model.expected_current(cmd[0], speed[0]),
+                               idle + gain * speed[0] ** 2 * np.abs(cmd[0]), rtol=0.02, atol=0.003)
+
+
+def test_fit_current_model_refuses_data_without_fin_motion():
+    n = 100
+    with pytest.raises(ValueError, match='fin top: V\\^2 \\|delta\\| never varies'):
+        fit_current_model(np.full((n, 4), 0.05), np.zeros((n, 4)), np.full(n, 2.0))
+    with pytest.raises(ValueError, match='need currents and commands'):
+        fit_current_model(np.zeros((n, 3)), np.zeros((n, 4)), np.zeros(n))

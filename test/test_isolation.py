@@ -1,0 +1,188 @@
+"""Fault isolation from the moment polarity (paper section 3.5.3, Table 4, Eq. 17-19)."""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from rudder_fd.fins import FINS, Direction, direction_of
+from rudder_fd.isolation import (AXES, estimate_offset_deg, isolate, moment_per_rad,
+                                 polarity_table)
+from rudder_fd.samples import TruthSample
+from rudder_fd.sim.checks import fault_moment_table
+from rudder_fd.sim.scenario import load_scenario, parse_fault
+from rudder_fd.sim.simulator import Simulator
+from rudder_fd.sim.vehicle import load_vehicle
+
+# DESIGN.md's table: (fin, sign) -> (fK, fM, fN)
+DESIGN_TABLE = {
+    ('top', 1): (-1, 0, 1), ('top', -1): (1, 0, -1),
+    ('bottom', 1): (1, 0, 1), ('bottom', -1): (-1, 0, -1),
+    ('port', 1): (-1, 1, 0), ('port', -1): (1, -1, 0),
+    ('starboard', 1): (1, 1, 0), ('starboard', -1): (-1, -1, 0),
+}
+SIGN = {'+': 1, '-': -1, '~0': 0}
+VEHICLES = ('sailfish210', 'remus100')
+
+
+def _x_layout(vehicle):
+    return dataclasses.replace(vehicle, fins=dataclasses.replace(vehicle.fins, layout='x'))
+
+
+@pytest.mark.parametrize('name', VEHICLES)
+def test_cross_polarity_is_design_table(name):
+    assert polarity_table(load_vehicle(name)) == DESIGN_TABLE
+
+
+@pytest.mark.parametrize('name', VEHICLES)
+@pytest.mark.parametrize('layout', ('cross', 'x'))
+def test_polarity_matches_the_plant(name, layout):
+    vehicle = load_vehicle(name)
+    if layout == 'x':
+        vehicle = _x_layout(vehicle)
+    table = polarity_table(vehicle)
+    for row in fault_moment_table(vehicle):
+        sign = 1 if row.offset_deg > 0 else -1
+        assert table[(row.fin, sign)] == tuple(SIGN[s] for s in row.signs()), (row.fin, sign)
+
+
+def test_x_layout_polarity_is_geometrically_sensible():
+    table = polarity_table(_x_layout(load_vehicle('sailfish210')))
+    assert len(set(table.values())) == 8  # every class distinguishable
+    for fin in FINS:
+        plus, minus = table[(fin, 1)], table[(fin, -1)]
+        assert minus == tuple(-s for s in plus)
+        assert 0 not in plus  # an X fin turns both pitch and yaw, and rolls
+    # the X "top" fin sits between top and starboard; its + deflection lifts it along
+    # -t = (0, -1, -1) / sqrt 2 (toward port and up) at the tail: nose down (M -), nose to
+    # starboard (N +)
+    assert table[('top', 1)][1:] == (-1, 1)
+    # the roll sign of a + deflection is the cross layout's for the same fin
+    cross = polarity_table(load_vehicle('sailfish210'))
+    for fin in FINS:
+        assert table[(fin, 1)][0] == cross[(fin, 1)][0]
+
+
+def test_moment_per_rad_matches_the_plant_at_small_angle():
+    vehicle = load_vehicle('sailfish210')
+    rows = {(r.fin, r.offset_deg): r for r in fault_moment_table(vehicle, speed_mps=2.0, offset_deg=1.0)}
+    mpr = moment_per_rad(vehicle, 2.0)
+    for i, fin in enumerate(FINS):
+        r = rows[(fin, 1.0)]
+        main = 2 if fin in ('top', 'bottom') else 1
+        assert r.K == pytest.approx(mpr[i, 0] * math.radians(1.0), rel=0.01)
+        assert (r.K, r.M, r.N)[main] == pytest.approx(mpr[i, main] * math.radians(1.0), rel=0.01)
+
+
+@pytest.mark.parametrize('seed, key', list(enumerate(sorted(DESIGN_TABLE))))
+def test_isolate_picks_each_class_from_its_noisy_pattern(seed, key):
+    table = polarity_table(load_vehicle('sailfish210'))
+    rng = np.random.default_rng(seed)
+    expected = np.array(table[key], dtype=float)
+    for scale in ([3.0, 3.0, 3.0], [8.0, 2.0, 2.0], [2.0, 6.0, 6.0]):
+        for _ in range(20):
+            z = expected * scale + rng.normal(0.0, 0.3, 3)
+            iso = isolate(z, table)
+            assert iso is not None
+            assert (iso.fin, iso.sign) == key
+            assert iso.direction is direction_of(key[0], key[1])
+            assert iso.margin > 0.5
+
+
+def test_isolate_accepts_mappings_and_refuses_insignificant_residuals():
+    table = polarity_table(load_vehicle('sailfish210'))
+    iso = isolate({'roll': -4.0, 'pitch': -3.0, 'yaw': 0.2, 'yaw_acc': 9.0}, table)
+    assert (iso.fin, iso.direction) == ('starboard', Direction.DOWN)
+    assert iso.score == pytest.approx(7.0)
+    assert iso.runner_up_score < iso.score
+    assert isolate({'roll': 0.9, 'pitch': -0.5, 'yaw': 0.3}, table) is None
+    with pytest.raises(ValueError, match='missing yaw'):
+        isolate({'roll': 1.0, 'pitch': 1.0}, table)
+
+
+def test_isolate_penalizes_residual_on_channels_a_fin_does_not_move():
+    table = polarity_table(load_vehicle('sailfish210'))
+    # roll - and a big yaw -: bottom - (K-, N-) explains it; starboard - (K-, M-) does not
+    iso = isolate(np.array([-3.0, 0.0, -3.0]), table)
+    assert (iso.fin, iso.direction) == ('bottom', Direction.PORT)
+    # roll alone is ambiguous between two fins: the margin says so
+    iso = isolate(np.array([-3.0, 0.0, 0.0]), table)
+    assert iso.margin == pytest.approx(0.0)
+    # a missing channel (NaN) is no evidence
+    iso = isolate(np.array([-3.0, -3.0, np.nan]), table)
+    assert (iso.fin, iso.direction) == ('starboard', Direction.DOWN)
+
+
+def test_closed_loop_residual_signs_equal_the_moment_polarity():
+    """Measured minus predicted under an autopilot on pitch and yaw (roll free) has the fault's sign.
+
+    A linear three-axis model: roll and pitch have hydrostatic restoring, pitch and yaw are held
+    by PD loops, roll is not. The "predictor" is the fault-free model fed the applied commands
+    (pitch, roll angles simulated; yaw rate by Eq. 21 over a 2 s window anchored on the measured
+    rate). Each class's added moment must show up in the residuals with the table's signs.
+    """
+    vehicle = load_vehicle('sailfish210')
+    table = polarity_table(vehicle)
+    mpr = moment_per_rad(vehicle, 2.0)
+    inertia = np.array([0.5, 40.0, 40.0])
+    restoring = np.array([14.0, 14.0, 0.0])       # N m / rad (roll, pitch, yaw)
+    damping = np.array([0.5, 60.0, 60.0])
+    kp, kd = np.array([0.0, 80.0, 80.0]), np.array([0.0, 60.0, 60.0])
+    dt, n = 0.01, 6000
+    for i, fin in enumerate(FINS):
+        for sign in (1, -1):
+            fault = sign * math.radians(15.0) * mpr[i]
+            ang, rate = np.zeros(3), np.zeros(3)
+            ang_p, rate_p = np.zeros(3), np.zeros(3)
+            yaw_rate_hist, yaw_acc_pred = [], []
+            for _ in range(n):
+                u = -kp * ang - kd * rate
+                acc = (u + fault - restoring * ang - damping * rate) / inertia
+                acc_p = (u - restoring * ang_p - damping * rate_p) / inertia
+                pred_yaw_acc = (u[2] - damping[2] * rate[2]) / inertia[2]  # model on measured rate
+                rate, ang = rate + acc * dt, ang + (rate + acc * dt) * dt
+                rate_p, ang_p = rate_p + acc_p * dt, ang_p + (rate_p + acc_p * dt) * dt
+                yaw_rate_hist.append(rate[2])
+                yaw_acc_pred.append(pred_yaw_acc)
+            window = round(2.0 / dt)
+            yaw_rate_pred = yaw_rate_hist[-window - 1] + dt * sum(yaw_acc_pred[-window:])
+            residual = np.array([ang[0] - ang_p[0], ang[1] - ang_p[1], yaw_rate_hist[-1] - yaw_rate_pred])
+            expected = table[(fin, sign)]
+            for c in range(3):
+                if expected[c] != 0:
+                    assert np.sign(residual[c]) == expected[c], (fin, sign, AXES[c], residual)
+            iso = isolate(residual / (0.05 * np.abs(residual).max()), table)
+            assert (iso.fin, iso.sign) == (fin, sign)
+
+
+def _truth(scenario, seed=3):
+    return np.array([(s.t, s.roll, s.pitch, math.sqrt(s.u ** 2 + s.v ** 2 + s.w ** 2))
+                     for s in Simulator(scenario, seed).run() if isinstance(s, TruthSample)])
+
+
+@pytest.mark.parametrize('spec', ['starboard:deflection:-15@30', 'top:deflection:15@30'])
+def test_offset_estimate_from_the_roll_residual_on_the_simulator(spec):
+    vehicle = load_vehicle('sailfish210')
+    base = load_scenario('healthy_survey').with_duration(120)
+    healthy = _truth(base)
+    faulty = _truth(base.with_faults([parse_fault(spec)]))
+    late = healthy[:, 0] > 60.0
+    roll_residual = float(np.mean(faulty[late, 1] - healthy[late, 1]))
+    fin, offset = spec.split(':')[0], float(spec.split(':')[2].split('@')[0])
+    est = estimate_offset_deg(roll_residual, float(np.mean(faulty[late, 3])), fin, vehicle,
+                              pitch_rad=float(np.mean(faulty[late, 2])))
+    assert est == pytest.approx(offset, rel=0.15)
+    linear = estimate_offset_deg(roll_residual, 2.0, fin, vehicle, stall_correction=False)
+    assert abs(linear) < abs(est)  # the soft stall makes the linear estimate low
+
+
+def test_offset_estimate_validates():
+    vehicle = load_vehicle('sailfish210')
+    with pytest.raises(ValueError, match='speed must be > 0'):
+        estimate_offset_deg(0.1, 0.0, 'top', vehicle)
+    with pytest.raises(ValueError, match='unknown fin'):
+        estimate_offset_deg(0.1, 2.0, 'left', vehicle)
+    big = estimate_offset_deg(1.5, 2.0, 'starboard', vehicle)
+    assert big == pytest.approx(vehicle.fins.max_deg)

@@ -1,0 +1,114 @@
+"""Adaptive threshold (paper section 3.4, Algorithm 1, Eq. 13-16)."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from rudder_fd.errors import ModelError
+from rudder_fd.threshold import (CHANNELS, ThresholdCalibration, adaptive_threshold, calibrate,
+                                 lilliefors, sensor_accuracy_term)
+
+
+def test_lilliefors_accepts_normal_and_rejects_exponential():
+    rng = np.random.default_rng(7)
+    _, p_normal = lilliefors(rng.normal(3.0, 0.2, 400))
+    _, p_exp = lilliefors(rng.exponential(1.0, 400))
+    assert p_normal > 0.2
+    assert p_exp < 0.005
+
+
+def test_lilliefors_statistic_is_ks_distance_to_fitted_normal():
+    x = np.random.default_rng(1).normal(0.0, 1.0, 300)
+    stat, _ = lilliefors(x)
+    ks = stats.kstest(x, 'norm', args=(x.mean(), x.std(ddof=1))).statistic
+    assert stat == pytest.approx(ks, abs=1e-12)
+
+
+def test_lilliefors_is_reproducible_and_subsamples_evenly():
+    x = np.random.default_rng(2).normal(size=5000)
+    assert lilliefors(x) == lilliefors(x)
+    idx = np.linspace(0, x.size - 1, 1000).round().astype(int)
+    assert lilliefors(x) == lilliefors(x[idx])
+
+
+@pytest.mark.parametrize('bad, match', [(np.ones(10), 'constant'), (np.arange(4.0), 'at least 5'),
+                                        (np.array([1.0, 2.0, np.nan, 3.0, 4.0, 5.0]), 'NaN'),
+                                        (np.ones((3, 3)), 'one-dimensional')])
+def test_lilliefors_validates_input(bad, match):
+    with pytest.raises(ValueError, match=match):
+        lilliefors(bad)
+
+
+def _residuals(n: int = 2000) -> np.ndarray:
+    rng = np.random.default_rng(11)
+    return np.column_stack([rng.normal(0.01, 0.02, n), rng.normal(-0.003, 0.05, n),
+                            rng.exponential(0.1, n), rng.normal(0.0, 0.004, n)])
+
+
+def test_calibrate_numbers():
+    r = _residuals()
+    cal = calibrate(r)
+    assert cal.channels == CHANNELS
+    assert cal.n_samples == 2000
+    assert cal.z == 1.96
+    np.testing.assert_allclose(cal.mean, r.mean(axis=0), rtol=0, atol=1e-15)
+    # Eq. 13: population standard deviation (divide by N)
+    np.testing.assert_allclose(cal.sigma, np.sqrt(((r - r.mean(axis=0)) ** 2).sum(axis=0) / 2000), rtol=1e-12)
+    assert cal.normal == (True, True, False, True)
+    assert cal.lilliefors_p[2] < 0.01
+    np.testing.assert_allclose(cal.model_band, 1.96 * np.array(cal.sigma))
+
+
+def test_calibration_round_trips_through_json():
+    cal = calibrate(_residuals(), z=2.5)
+    back = ThresholdCalibration.from_dict(json.loads(json.dumps(cal.to_dict())))
+    assert back == cal
+
+
+def test_calibration_from_dict_reports_missing_key():
+    data = calibrate(_residuals()).to_dict()
+    del data['sigma']
+    with pytest.raises(ModelError, match="missing key 'sigma'"):
+        ThresholdCalibration.from_dict(data)
+    data = calibrate(_residuals()).to_dict()
+    data['mean'] = data['mean'][:3]
+    with pytest.raises(ModelError, match='mean has 3 values for 4 channels'):
+        ThresholdCalibration.from_dict(data)
+
+
+@pytest.mark.parametrize('bad, match', [(np.zeros((10, 3)), r'shape \(N, 4\)'), (np.zeros((4, 4)), 'at least 5'),
+                                        (np.full((10, 4), np.nan), 'NaN')])
+def test_calibrate_validates_input(bad, match):
+    with pytest.raises(ValueError, match=match):
+        calibrate(bad)
+
+
+def test_sensor_accuracy_term_is_eq15_plus_output_accuracy():
+    sens = np.array([[1.0, -2.0, 0.0], [0.5, 0.5, 0.5], [0.0, 0.0, -4.0], [1.0, 1.0, 1.0]])
+    kappa = np.array([0.1, 0.2, 0.3])
+    kappa_out = np.array([0.01, 0.02, 0.03, 0.04])
+    term = sensor_accuracy_term(sens, kappa, kappa_out)
+    np.testing.assert_allclose(term, [0.1 + 0.4 + 0.01, 0.05 + 0.1 + 0.15 + 0.02, 1.2 + 0.03, 0.6 + 0.04])
+    batch = sensor_accuracy_term(np.stack([sens, 2 * sens]), np.stack([kappa, kappa]), kappa_out)
+    np.testing.assert_allclose(batch[0], term)
+    np.testing.assert_allclose(batch[1], 2 * (term - kappa_out) + kappa_out)
+
+
+def test_sensor_accuracy_term_validates():
+    with pytest.raises(ValueError, match='kappa must have 3 features'):
+        sensor_accuracy_term(np.zeros((4, 3)), np.zeros(2), np.zeros(4))
+    with pytest.raises(ValueError, match='kappa_out must have shape'):
+        sensor_accuracy_term(np.zeros((4, 3)), np.zeros(3), np.zeros(3))
+    with pytest.raises(ValueError, match='>= 0'):
+        sensor_accuracy_term(np.zeros((4, 3)), -np.ones(3), np.zeros(4))
+
+
+def test_adaptive_threshold_is_eq16():
+    cal = ThresholdCalibration(CHANNELS, (0.0,) * 4, (0.01, 0.02, 0.5, 0.03), 1.96, (0.5,) * 4, (True,) * 4, 100)
+    term = np.array([0.001, 0.002, 0.003, 0.004])
+    np.testing.assert_allclose(adaptive_threshold(cal, term), 1.96 * np.array([0.01, 0.02, 0.5, 0.03]) + term)
+    with pytest.raises(ValueError, match='4 channels'):
+        adaptive_threshold(cal, np.zeros(3))

@@ -1,0 +1,109 @@
+"""Offline analysis of a bag: the streaming monitor over every sample, then a report.
+
+The same :class:`~rudder_fd.monitor.Monitor` the ROS node runs is driven sample by sample, so
+the events here are the events the node would publish for the same bag.
+"""
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from rudder_fd.bag.reader import open_bag
+from rudder_fd.bag.samples import BagSamples
+from rudder_fd.errors import ModelError
+from rudder_fd.features import FEATURE_NAMES, TARGETS
+from rudder_fd.monitor import Monitor, MonitorConfig
+from rudder_fd.report import REPORT_FORMAT, TickLog, channel_stats, write_figures, write_report
+from rudder_fd.sim.vehicle import Vehicle, load_vehicle
+
+DEFAULT_MODEL_NAME = 'sailfish210.pt'
+
+
+def default_model_path() -> Path:
+    """The shipped default model: ``models/`` of the source tree, else the installed share dir."""
+    here = Path(__file__).resolve().parent.parent / 'models' / DEFAULT_MODEL_NAME
+    if here.is_file():
+        return here
+    return Path(sys.prefix) / 'share' / 'rudder_fd' / 'models' / DEFAULT_MODEL_NAME
+
+
+def load_monitor_model(path: Path | None, rate_hz: float = 10.0, vehicle: Vehicle | None = None):
+    """Load a model (default: the shipped one), checking it fits this monitor; return (model, vehicle)."""
+    from rudder_fd.predictor import load_model
+
+    path = default_model_path() if path is None else Path(path)
+    if not path.is_file():
+        raise ModelError(f"model {str(path)!r} does not exist (train one with 'rudder-fd train')")
+    model = load_model(path, expect={'rate_hz': rate_hz, 'feature_names': list(FEATURE_NAMES),
+                                     'target_names': list(TARGETS)})
+    for key in ('threshold', 'current_model', 'vehicle'):
+        if key not in model.metadata:
+            raise ModelError(f"model {str(path)!r}: metadata has no {key!r}; it was not made by 'rudder-fd train'")
+    if vehicle is None:
+        vehicle = load_vehicle(model.metadata['vehicle'])
+    elif vehicle.name != model.metadata['vehicle']:
+        raise ModelError(f"model {str(path)!r}: trained for vehicle {model.metadata['vehicle']!r}, "
+                         f'not {vehicle.name!r}')
+    return model, vehicle
+
+
+@dataclass(frozen=True)
+class AnalysisResult:
+    """A report (the report.json content) and the tick arrays behind it."""
+
+    report: dict[str, Any]
+    ticks: dict[str, Any]
+
+
+def analyze_bag(bag_path: Path, model_path: Path | None = None, *, config: MonitorConfig | None = None,
+                out_dir: Path | None = None, figures: bool = True, vehicle: Vehicle | None = None,
+                model: Any = None) -> AnalysisResult:
+    """Run the monitor over ``bag_path``; write report.json (and figures) into ``out_dir`` if given."""
+    config = config if config is not None else MonitorConfig()
+    if model is None:
+        model, vehicle = load_monitor_model(model_path, config.rate_hz, vehicle)
+    log = TickLog()
+    monitor = Monitor(model, vehicle, config, on_tick=log.append)
+    with open_bag(bag_path) as bag:
+        samples = BagSamples(bag)
+        step = monitor.step
+        for sample in samples:
+            step(sample)
+        truth = bag.truth()
+        duration = bag.duration_s
+        dropped = dict(samples.dropped)
+    arrays = log.arrays()
+    faults = (truth or {}).get('faults') or []
+    onsets = sorted(f['onset_s'] for f in faults if 'onset_s' in f)
+    events = [e.to_dict() for e in monitor.events]
+    final = monitor.diagnosis
+    counters = monitor.sync.counters
+    report: dict[str, Any] = {
+        'format': REPORT_FORMAT,
+        'bag': Path(bag_path).name,
+        'model': Path(getattr(model, 'path', model_path or '')).name,
+        'method': model.metadata.get('method'),
+        'detector': config.detector.value,
+        'duration_s': duration,
+        'rate_hz': config.rate_hz,
+        'ticks': int(arrays['t'].size),
+        'channels': channel_stats(arrays, onsets[0] if onsets else None),
+        'events': events,
+        'final': {'status': final.status.value, 'level': final.level.value, 'action': final.action,
+                  'fault': final.fault.to_dict() if final.fault is not None else None,
+                  'stale': list(final.stale)},
+        'stale_ticks': int((arrays['status'] == 'STALE').sum()) if arrays['t'].size else 0,
+        'warmup_ticks': int((arrays['status'] == 'WARMUP').sum()) if arrays['t'].size else 0,
+        'dropped_messages': dropped,
+        'rejected_nonfinite': dict(counters.rejected_nonfinite),
+        'truth': faults if truth is not None else None,
+    }
+    if out_dir is not None:
+        out_dir = Path(out_dir)
+        out_dir.mkdir(parents=True, exist_ok=True)
+        write_report(out_dir / 'report.json', report)
+        if figures:
+            write_figures(out_dir, arrays, events, onsets, Path(bag_path).name)
+    return AnalysisResult(report, arrays)

@@ -245,8 +245,8 @@ class CurrentLoadModel:
         for name in ('idle_a', 'gain', 'residual_std_a', 'n_samples'):
             if len(getattr(self, name)) != len(FINS):
                 raise ValueError(f'CurrentLoadModel: {name} needs {len(FINS)} values')
-        if any(not (math.isfinite(g) and g > 0) for g in self.gain):
-            raise ValueError(f'CurrentLoadModel: gains must be > 0, got {self.gain}')
+        if any(not (math.isfinite(g) and g >= 0) for g in self.gain):
+            raise ValueError(f'CurrentLoadModel: gains must be >= 0 (0: no load test), got {self.gain}')
         if any(not (math.isfinite(s) and s >= 0) for s in self.residual_std_a):
             raise ValueError(f'CurrentLoadModel: residual_std_a must be >= 0, got {self.residual_std_a}')
 
@@ -328,8 +328,11 @@ def fit_current_model(currents: np.ndarray, commands: np.ndarray, speed: np.ndar
     Raises
     ------
     ValueError
-        shapes disagree, or a fin has fewer than 10 usable ticks, no spread of
-        ``V^2 |delta|``, or a fitted gain that is not positive.
+        shapes disagree, or a fin has fewer than 10 usable ticks.
+
+    A fin whose ``V^2 |delta|`` never varies or whose fitted gain is not positive (its
+    commands stayed too small to show a load) gets gain 0 and idle = its mean current: the
+    blade-off test then never judges that fin, which is the honest answer for that data.
     """
     cur = np.asarray(currents, dtype=float)
     cmd = np.asarray(commands, dtype=float)
@@ -347,14 +350,12 @@ def fit_current_model(currents: np.ndarray, commands: np.ndarray, speed: np.ndar
         y = cur[m, i]
         if x.size < 10:
             raise ValueError(f'fit_current_model: fin {fin}: only {x.size} usable ticks (need 10)')
-        if np.ptp(x) <= 0:
-            raise ValueError(f'fit_current_model: fin {fin}: V^2 |delta| never varies; '
-                             'the load gain cannot be fitted')
-        a = np.column_stack([np.ones_like(x), x])
-        (c0, c1), *_ = np.linalg.lstsq(a, y, rcond=None)
-        if not c1 > 0:
-            raise ValueError(f'fit_current_model: fin {fin}: fitted load gain {c1:.4g} A/(m^2/s^2 rad) '
-                             'is not positive; is the data healthy, with fin motion?')
+        c0, c1 = float(np.mean(y)), 0.0
+        if np.ptp(x) > 0:
+            a = np.column_stack([np.ones_like(x), x])
+            (f0, f1), *_ = np.linalg.lstsq(a, y, rcond=None)
+            if f1 > 0:
+                c0, c1 = float(f0), float(f1)
         res = y - (c0 + c1 * x)
         idle.append(float(c0))
         gain.append(float(c1))

@@ -75,7 +75,7 @@ class MonitorConfig:
     persistence_window_s: float = 5.0
     persistence_fraction: float = 0.8
     yaw_rate_window_s: float = 2.0
-    sensitivity_period_s: float = 1.0
+    sensitivity_period_s: float = 5.0
     isolation_window_s: float = 2.0
     isolation_min_score: float = 1.0
     jam_hold_s: float = 1.0
@@ -238,6 +238,7 @@ class Monitor:
         self._roll_hist: deque[float] = deque(maxlen=n_iso)
         self._speed_hist: deque[float] = deque(maxlen=n_iso)
         self._iso_ticks = 0
+        self._iso_choice: tuple[str, int] | None = None
         self._cmd_hist: deque[np.ndarray] = deque(maxlen=round(12.0 * cfg.rate_hz))
         self._base_gap = round(2.0 * cfg.rate_hz)     # baseline ends 2 s before the alarm
         self._cmd_base: np.ndarray | None = None
@@ -267,6 +268,7 @@ class Monitor:
         self._roll_hist.clear()
         self._speed_hist.clear()
         self._iso_ticks = 0
+        self._iso_choice = None
         self._cmd_hist.clear()
 
     def step(self, sample: Sample) -> Diagnosis:
@@ -307,6 +309,7 @@ class Monitor:
                 deflection = self._isolate(frame.t)
             else:
                 self._iso_ticks = 0
+                self._iso_choice = None
         current_event = self._current_event(evidence)
         fault = self.latch.update(frame.t, current_event if current_event is not None else deflection)
         status = Status.WARMUP if not warm and fault is None else _status_of(fault)
@@ -334,6 +337,11 @@ class Monitor:
         roll residual the residual sign pattern alone decides
         (:func:`rudder_fd.isolation.isolate`).
         """
+        if self._iso_choice is not None:
+            fin, sign = self._iso_choice
+            offset = estimate_offset_deg(float(np.mean(self._roll_hist)), float(np.mean(self._speed_hist)),
+                                         fin, self.vehicle)
+            return FaultEvent.make(FaultType.DEFLECTION, fin, t, direction_of(fin, sign), offset)
         if self._iso_ticks == 0:
             n_base = len(self._cmd_hist) - self._base_gap
             self._cmd_base = (np.mean(np.array(list(self._cmd_hist)[:n_base]), axis=0)
@@ -363,6 +371,7 @@ class Monitor:
                 if best is None or score > best[0]:
                     best = (score, cand, cand_sign)
             _, fin, sign = best
+        self._iso_choice = (fin, sign)
         offset = estimate_offset_deg(roll_res, speed, fin, self.vehicle)
         return FaultEvent.make(FaultType.DEFLECTION, fin, t, direction_of(fin, sign), offset)
 

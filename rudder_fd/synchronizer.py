@@ -37,8 +37,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from operator import attrgetter
 from typing import Final, cast
 
 from rudder_fd.samples import (
@@ -127,7 +128,7 @@ class SyncCounters:
     ticks: int = 0
 
 
-def _is_finite(sample: InputSample) -> bool:
+def _all_finite(sample: InputSample) -> bool:
     """True if every float field of ``sample`` (tuple elements included) is finite."""
     for name in _FIELDS_OF_TYPE[type(sample)]:
         value = getattr(sample, name)
@@ -137,6 +138,50 @@ def _is_finite(sample: InputSample) -> bool:
         elif not math.isfinite(value):
             return False
     return True
+
+
+def _field_sum(cls: type) -> Callable[[InputSample], float]:
+    """``sample -> sum of its fields`` (tuple fields summed element-wise) for ``cls``."""
+    fields = dataclasses.fields(cls)
+    scalars = tuple(f.name for f in fields if not str(f.type).startswith('tuple'))
+    tuples = tuple(f.name for f in fields if str(f.type).startswith('tuple'))
+
+    def getter(names: tuple[str, ...]) -> Callable[[object], tuple[object, ...]]:
+        if len(names) == 1:
+            return lambda sample, name=names[0]: (getattr(sample, name),)
+        return attrgetter(*names)
+
+    get_scalars = getter(scalars)
+    if not tuples:
+        return lambda sample: sum(get_scalars(sample))  # type: ignore[arg-type]
+    get_tuples = getter(tuples)
+    return lambda sample: (sum(get_scalars(sample))  # type: ignore[arg-type]
+                           + sum(map(_tuple_sum, get_tuples(sample))))
+
+
+def _tuple_sum(value: object) -> float:
+    """Sum of a tuple; NaN (-> the exact check decides) for anything else, e.g. a list."""
+    return sum(value) if isinstance(value, tuple) else math.nan  # type: ignore[arg-type]
+
+
+_SUM_OF_TYPE: Final[dict[type, Callable[[InputSample], float]]] = {
+    cls: _field_sum(cls) for cls in _NAME_OF_TYPE}
+_isfinite: Final = math.isfinite
+
+
+def _is_finite(sample: InputSample) -> bool:
+    """True if every float field of ``sample`` (tuple elements included) is finite.
+
+    Fast path: a sum of floats is finite only if every term is (NaN and inf propagate), so
+    a finite sum settles it in one call. A non-finite sum (which may also be an overflow of
+    finite values) or an odd field type is decided by the field-by-field check.
+    """
+    try:
+        if _isfinite(_SUM_OF_TYPE[type(sample)](sample)):
+            return True
+    except Exception:  # noqa: BLE001 -- odd field types: the exact check raises as it always did
+        pass
+    return _all_finite(sample)
 
 
 def _positive_finite(name: str, value: float) -> float:
@@ -220,6 +265,14 @@ class Synchronizer:
         latest = self._latest[name]
         if latest is not None and t < latest.t:
             self.counters.out_of_order[name] += 1
+            return []
+        next_k = self._next_k
+        if next_k is not None and t <= next_k / self.rate_hz:
+            # Fast path (most samples): tick next_k is at or after t, so no tick lies before t
+            # and the gap check cannot fire; same outcome as the general path below.
+            self._latest[name] = sample
+            self._fresh.add(name)
+            self._newest_t = max(self._newest_t, t)
             return []
         if self._next_k is None:
             self._next_k = self._first_tick_at_or_after(t)

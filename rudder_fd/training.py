@@ -173,8 +173,8 @@ def train_model(bags: Sequence[Path], out: Path, vehicle: Vehicle, *, method: Me
         raise BagError('the bags hold no usable stretch of data (all inputs present, none stale)')
     pairs = [(s.x, s.y) for s in segments]
     if method is Method.RLS:
-        fitted = RlsModel(FEATURE_NAMES).fit(pairs, val_fraction=val_fraction)
-        trained: Any = fitted
+        trained: Any = RlsModel(FEATURE_NAMES, window=window)
+        trained.fit(pairs, val_fraction=val_fraction)
         warnings: tuple[str, ...] = ()
     else:
         trained = train_lstm(pairs, FEATURE_NAMES, window=window, epochs=epochs, seed=seed,

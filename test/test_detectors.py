@@ -235,9 +235,13 @@ def test_fit_current_model_recovers_idle_and_gain():
                                idle + gain * speed[0] ** 2 * np.abs(cmd[0]), rtol=0.02, atol=0.003)
 
 
-def test_fit_current_model_refuses_data_without_fin_motion():
+def test_fit_current_model_without_fin_motion_gives_no_blade_off_test():
     n = 100
-    with pytest.raises(ValueError, match='fin top: V\\^2 \\|delta\\| never varies'):
-        fit_current_model(np.full((n, 4), 0.05), np.zeros((n, 4)), np.full(n, 2.0))
+    model = fit_current_model(np.full((n, 4), 0.05), np.zeros((n, 4)), np.full(n, 2.0))
+    assert model.gain == (0.0, 0.0, 0.0, 0.0)
+    np.testing.assert_allclose(model.idle_a, 0.05)
+    det = CurrentFaultDetector(RATE, load_model=model)
+    for k in range(200):       # a silent fin at 15 deg: no expected load, so never 'blade off'
+        assert det.update(k / RATE, (0.05,) * 4, (math.radians(15),) * 4, 2.0) == (None,) * 4
     with pytest.raises(ValueError, match='need currents and commands'):
         fit_current_model(np.zeros((n, 3)), np.zeros((n, 4)), np.zeros(n))

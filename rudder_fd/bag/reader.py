@@ -142,6 +142,27 @@ class Bag:
         except (ReaderError, SerdeError) as exc:
             raise BagError(f'bag {self.path}: {" ".join(str(exc).split())}') from exc
 
+    def raw_messages(self, topics: Iterable[str]) -> Iterator[tuple[Connection, int, bytes | memoryview]]:
+        """Yield ``(connection, t_ns, raw CDR bytes)`` of ``topics`` in log-time order.
+
+        Like :meth:`messages` (same checks and errors) but without deserializing; use
+        ``convert.TYPESTORE.deserialize_cdr(raw, connection.msgtype)`` for a message.
+        """
+        wanted = list(topics)
+        missing = [t for t in wanted if t not in self._connections]
+        if missing:
+            raise BagError(f'bag {self.path} has no topic(s) {", ".join(missing)}')
+        conns = [c for t in wanted for c in self._connections[t]]
+        if not conns:
+            return
+        for conn in conns:
+            if conn.msgtype not in convert.TYPESTORE.types:
+                raise BagError(f'bag {self.path}: unknown message type {conn.msgtype} on {conn.topic}')
+        try:
+            yield from self._reader.messages(connections=conns)
+        except ReaderError as exc:
+            raise BagError(f'bag {self.path}: {" ".join(str(exc).split())}') from exc
+
     def truth(self) -> dict[str, Any] | None:
         """Contents of the bag's ``truth.json``, or None if it has none."""
         return read_truth(self.path)

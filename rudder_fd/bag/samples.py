@@ -5,7 +5,10 @@ from collections import Counter
 from collections.abc import Callable, Iterator, Mapping
 from typing import Any
 
+from rosbags.typesys.store import SerdeError
+
 import msg_adapters as ma
+from msg_adapters.fast_decode import decoder_for
 from rudder_fd.bag.reader import Bag
 from rudder_fd.errors import BagError
 from rudder_fd.samples import Sample
@@ -56,11 +59,34 @@ class BagSamples:
         self.dropped: Counter[str] = Counter()
 
     def __iter__(self) -> Iterator[Sample]:
-        convert = _converters(self.bag.time_origin_ns)
+        origin = self.bag.time_origin_ns
+        convert = _converters(origin)
         by_topic = {topic: (stream, convert[stream]) for stream, topic in self.topics.items()}
-        for message in self.bag.messages(list(by_topic)):
-            stream, fn = by_topic[message.topic]
+        # per connection id: (stream, reference converter, fast decoder or None)
+        routes: dict[int, tuple[str, Callable[[Any], Sample], Callable[[Any], Sample] | None]] = {}
+        deserialize = ma.TYPESTORE.deserialize_cdr
+        dropped = self.dropped
+        for conn, _, raw in self.bag.raw_messages(list(by_topic)):
+            route = routes.get(conn.id)
+            if route is None:
+                stream, fn = by_topic[conn.topic]
+                route = routes[conn.id] = (stream, fn, decoder_for(conn.msgtype, stream, origin))
+            stream, fn, fast = route
+            if fast is not None:
+                try:
+                    sample = fast(raw)
+                except ma.AdapterError:
+                    pass                        # redo it the reference way: same outcome as before
+                else:
+                    yield sample
+                    continue
             try:
-                yield fn(message.msg)
+                msg = deserialize(raw, conn.msgtype)
+            except SerdeError as exc:
+                raise BagError(f'bag {self.bag.path}: {" ".join(str(exc).split())}') from exc
+            try:
+                sample = fn(msg)
             except (ma.AdapterError, AttributeError, TypeError, ValueError):
-                self.dropped[stream] += 1
+                dropped[stream] += 1
+                continue
+            yield sample

@@ -25,7 +25,7 @@ if TYPE_CHECKING:
     from collections.abc import Callable, Sequence
 
 # Subcommand modules under rudder_fd/cli/, in the order `--help` lists them.
-COMMANDS: tuple[str, ...] = ('simulate', 'info', 'vehicle', 'train', 'analyze')
+COMMANDS: tuple[str, ...] = ('simulate', 'info', 'vehicle', 'train', 'analyze', 'evaluate')
 
 EXIT_USAGE = 2  # bad arguments or a RudderFdError, as argparse uses for usage errors
 EXIT_INTERRUPTED = 130  # 128 + SIGINT

@@ -1,0 +1,163 @@
+"""train -> analyze end to end on simulated bags, and the monitor's handling of bad input."""
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rudder_fd.cli import main
+from rudder_fd.samples import AhrsSample, DvlSample
+
+
+@pytest.fixture(scope='module')
+def trained(tmp_path_factory):
+    """Two short healthy bags, a fault bag and a model trained for a few epochs."""
+    root = tmp_path_factory.mktemp('pipeline')
+    for name, scenario, seed in (('h1', 'healthy_survey', 11), ('h2', 'healthy_zigzag', 12)):
+        assert main(['simulate', '--scenario', scenario, '--duration', '400', '--seed', str(seed),
+                     '--out', str(root / name)]) == 0
+    assert main(['simulate', '--scenario', 'healthy_survey', '--duration', '200', '--seed', '13',
+                 '--fault', 'starboard:deflection:-15@100', '--out', str(root / 'fault')]) == 0
+    assert main(['train', '--bag', str(root / 'h1'), '--bag', str(root / 'h2'), '--out',
+                 str(root / 'model.pt'), '--epochs', '4', '--quiet']) == 0
+    return root
+
+
+def test_core_imports_no_rclpy():
+    code = ('import sys; import rudder_fd.monitor, rudder_fd.training, rudder_fd.analysis; '
+            'bad = [m for m in sys.modules if m.split(".")[0] in ("rclpy", "rosidl_runtime_py")]; '
+            'print(bad); sys.exit(1 if bad else 0)')
+    proc = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+
+
+def test_train_writes_model_and_metadata(trained, capsys):
+    meta = json.loads((trained / 'model.json').read_text())
+    assert meta['method'] == 'svd-lstm' and meta['vehicle'] == 'sailfish210' and meta['rate_hz'] == 10.0
+    assert len(meta['feature_names']) == 27 and meta['target_names'] == ['pitch', 'roll', 'yaw_acc']
+    calib = meta['threshold']
+    assert len(calib['sigma']) == 4 and all(s > 0 for s in calib['sigma'])
+    assert all(0.0 <= p <= 1.0 for p in calib['lilliefors_p'])
+    assert len(meta['current_model']['gain']) == 4
+    assert [b['name'] for b in meta['provenance']['bags']] == ['h1', 'h2']
+    assert '/' not in json.dumps(meta['provenance']['bags'])
+
+
+def test_analyze_finds_the_fin_and_writes_report_and_figures(trained, capsys):
+    out = trained / 'analysis'
+    assert main(['analyze', '--bag', str(trained / 'fault'), '--model', str(trained / 'model.pt'),
+                 '--out', str(out)]) == 0
+    report = json.loads((out / 'report.json').read_text())
+    assert set(report['channels']) == {'pitch', 'roll', 'yaw_acc', 'yaw_rate'}
+    for ch in report['channels'].values():
+        assert {'mae', 'rmse', 'outside_share', 'outside_share_after_onset', 'unit'} <= set(ch)
+    events = report['events']
+    assert events, 'a 15 deg offset must be detected'
+    first = events[0]
+    assert set(first) == {'type', 'fin', 'direction', 'level', 'action', 't_detect_s', 'offset_deg_est'}
+    assert (first['type'], first['fin'], first['direction'], first['level']) == \
+        ('deflection', 'starboard', 'down', 'Small')
+    assert 100.0 <= first['t_detect_s'] <= 105.0
+    assert first['offset_deg_est'] < 0
+    assert report['final']['status'] == 'WARN'
+    assert report['truth'][0]['fin'] == 'starboard'
+    for png in ('prediction.png', 'residuals.png', 'timeline.png'):
+        assert (out / png).stat().st_size > 10_000
+
+
+def test_healthy_bag_gives_no_event(trained):
+    out = trained / 'healthy_analysis'
+    assert main(['analyze', '--bag', str(trained / 'h1'), '--model', str(trained / 'model.pt'),
+                 '--out', str(out), '--no-figures']) == 0
+    report = json.loads((out / 'report.json').read_text())
+    assert report['events'] == []
+    assert report['final']['status'] == 'OK'
+
+
+def test_bad_model_and_bag_are_one_line_errors(trained, tmp_path, capsys):
+    assert main(['analyze', '--bag', str(trained / 'fault'), '--model', str(tmp_path / 'none.pt'),
+                 '--out', str(tmp_path / 'o')]) == 2
+    assert 'does not exist' in capsys.readouterr().err
+    meta = json.loads((trained / 'model.json').read_text())
+    meta['rate_hz'] = 5.0
+    bad = tmp_path / 'bad.pt'
+    bad.write_bytes((trained / 'model.pt').read_bytes())
+    bad.with_suffix('.json').write_text(json.dumps(meta))
+    assert main(['analyze', '--bag', str(trained / 'fault'), '--model', str(bad), '--out', str(tmp_path / 'o')]) == 2
+    err = capsys.readouterr().err
+    assert 'rate_hz' in err and err.count('\n') == 1
+    assert main(['analyze', '--bag', str(tmp_path), '--model', str(trained / 'model.pt'),
+                 '--out', str(tmp_path / 'o')]) == 2
+    assert 'not a rosbag2 bag' in capsys.readouterr().err
+
+
+def test_bag_without_a_required_topic_names_it(trained, tmp_path, capsys):
+    from rudder_fd.bag.writer import BagWriter
+    from rudder_fd.sim.scenario import load_scenario
+    from rudder_fd.sim.simulator import Simulator
+    out = tmp_path / 'nodvl'
+    with BagWriter(out) as bag:
+        for s in Simulator(load_scenario('healthy_survey').with_duration(20.0), 1).run():
+            if not isinstance(s, DvlSample):
+                bag.write(s)
+        bag.finish({'faults': []})
+    assert main(['analyze', '--bag', str(out), '--model', str(trained / 'model.pt'), '--out', str(tmp_path / 'o')]) == 2
+    assert '/dvl/twist' in capsys.readouterr().err
+
+
+def _monitor(trained):
+    from rudder_fd.analysis import load_monitor_model
+    from rudder_fd.monitor import Monitor
+    model, vehicle = load_monitor_model(trained / 'model.pt')
+    return Monitor(model, vehicle)
+
+
+def _healthy_samples(duration, seed=21):
+    from rudder_fd.sim.scenario import load_scenario
+    from rudder_fd.sim.simulator import Simulator
+    return list(Simulator(load_scenario('healthy_survey').with_duration(duration), seed).run())
+
+
+def test_nan_samples_are_skipped_and_counted_never_a_fault(trained):
+    mon = _monitor(trained)
+    n_bad = 0
+    for s in _healthy_samples(120.0):
+        if isinstance(s, AhrsSample) and 60.0 < s.t < 70.0:
+            s = replace(s, roll=math.nan)
+            n_bad += 1
+        diag = mon.step(s)
+        assert all(math.isfinite(v) or math.isnan(v) for v in diag.residual)
+    assert mon.sync.counters.rejected_nonfinite['ahrs'] == n_bad
+    assert mon.events == []
+    assert mon.diagnosis.status.value == 'OK'
+
+
+def test_silent_input_goes_stale_then_recovers(trained):
+    mon = _monitor(trained)
+    states = []
+    for s in _healthy_samples(120.0):
+        if isinstance(s, DvlSample) and 50.0 < s.t < 65.0:
+            continue
+        diag = mon.step(s)
+        states.append((diag.t, diag.status.value, diag.stale))
+    stale = [t for t, status, names in states if status == 'STALE']
+    assert stale and all('dvl' in names for _, status, names in states if status == 'STALE')
+    assert 55.0 < min(stale) < 56.5 and max(stale) < 66.0
+    assert states[-1][1] == 'OK'
+    assert mon.events == []
+
+
+def test_clock_jump_backwards_resets_instead_of_faulting(trained):
+    mon = _monitor(trained)
+    samples = _healthy_samples(60.0)
+    for s in samples + samples:          # a looped bag
+        mon.step(s)
+    assert mon.sync.counters.resets == 1
+    assert mon.events == []
+    assert np.isfinite(mon.diagnosis.residual).all()

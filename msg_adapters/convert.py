@@ -200,6 +200,8 @@ def euler_from_quat(q: tuple[float, ...]) -> tuple[float, float, float]:
     """ZYX Euler angles (roll, pitch, yaw) in rad of a (w, x, y, z) quaternion (any norm)."""
     w, x, y, z = q
     n = w * w + x * x + y * y + z * z
+    if not n > 1e-12:          # also NaN: no orientation at all
+        raise AdapterError(f'quaternion {tuple(q)} has no orientation (norm {math.sqrt(n) if n >= 0 else n})')
     roll = math.atan2(2.0 * (w * x + y * z), n - 2.0 * (x * x + y * y))
     pitch = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x) / n)))
     yaw = math.atan2(2.0 * (w * z + x * y), n - 2.0 * (y * y + z * z))

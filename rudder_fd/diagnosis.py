@@ -197,6 +197,12 @@ class DiagnosisLatch:
         self._last_evidence_t = -math.inf
         self._last_t = -math.inf
 
+    def restart(self) -> None:
+        """A new time base (the clock jumped back): forget the latched fault and the clock, keep the events."""
+        self._latched = None
+        self._last_evidence_t = -math.inf
+        self._last_t = -math.inf
+
     def update(self, t: float, evidence: FaultEvent | None) -> FaultEvent | None:
         """Feed one tick.
 

@@ -71,13 +71,14 @@ class MonitorConfig:
     rate_hz: float = 10.0
     detector: DetectorKind = DetectorKind.CUSUM
     cusum_drift: float = 0.5
-    cusum_h: float = 8.0
+    cusum_h: float | None = None     # None: the model's calibrated value (see training)
     persistence_window_s: float = 5.0
     persistence_fraction: float = 0.8
     yaw_rate_window_s: float = 2.0
     sensitivity_period_s: float = 5.0
     isolation_window_s: float = 2.0
     isolation_min_score: float = 1.0
+    min_offset_deg: float = 3.0      # a smaller implied offset is within the model's error
     jam_hold_s: float = 1.0
     blade_off_hold_s: float = 1.5
     clear_s: float = 30.0
@@ -220,7 +221,9 @@ class Monitor:
         self.engine = ResidualEngine(model, self.calibration, cfg.rate_hz, int(meta.get('window', 20)),
                                      cfg.yaw_rate_window_s, cfg.sensitivity_period_s, self.front.kappa_out)
         if cfg.detector is DetectorKind.CUSUM:
-            self._cusum = CusumDetector(channels=4, drift=cfg.cusum_drift, h=cfg.cusum_h)
+            h = cfg.cusum_h if cfg.cusum_h is not None else float(meta.get('cusum', {}).get('h', 8.0))
+            self.cusum_h = h
+            self._cusum = CusumDetector(channels=4, drift=cfg.cusum_drift, h=h)
             self._persist = None
         else:
             self._cusum = None
@@ -282,6 +285,9 @@ class Monitor:
         self.ticks += 1
         if frame.first_after_reset:
             self.reset()
+            if self.ticks > 1:          # the clock jumped (a looped bag): a new time base
+                self.latch.restart()
+                self._current.reset()
         nan4 = (math.nan,) * 4
         if frame.stale:
             if self.diagnosis.status is not Status.STALE:
@@ -371,8 +377,10 @@ class Monitor:
                 if best is None or score > best[0]:
                     best = (score, cand, cand_sign)
             _, fin, sign = best
-        self._iso_choice = (fin, sign)
         offset = estimate_offset_deg(roll_res, speed, fin, self.vehicle)
+        if abs(offset) < self.config.min_offset_deg:
+            return None
+        self._iso_choice = (fin, sign)
         return FaultEvent.make(FaultType.DEFLECTION, fin, t, direction_of(fin, sign), offset)
 
     def _current_event(self, evidence) -> FaultEvent | None:

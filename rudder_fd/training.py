@@ -133,17 +133,45 @@ class TrainSummary:
 
 
 def _residuals(model: Any, calibration_segments: Sequence[Segment], rate_hz: float, window: int,
-               kappa_out: np.ndarray) -> np.ndarray:
-    """(N, 4) residuals of the monitor's residual engine over segments (after its warm-up)."""
+               kappa_out: np.ndarray) -> list[np.ndarray]:
+    """Per segment, (N_i, 4) residuals of the monitor's residual engine (after its warm-up)."""
     out = []
     for seg in calibration_segments:
         engine = ResidualEngine(model, None, rate_hz, window, 2.0, 1e9, kappa_out)
+        rows = []
         for i in range(len(seg)):
-            tf = _TickView(seg, i)
-            _, _, res, _ = engine.push(tf)
+            _, _, res, _ = engine.push(_TickView(seg, i))
             if engine.ready:
-                out.append(res)
-    return np.array(out) if out else np.zeros((0, 4))
+                rows.append(res)
+        if rows:
+            out.append(np.array(rows))
+    return out
+
+
+CUSUM_MARGIN = 1.5
+"""The CUSUM alarm level is this many times the largest statistic seen on held-out healthy data."""
+
+
+def calibrate_cusum(residuals: Sequence[np.ndarray], band: np.ndarray, *, drift: float = 0.5,
+                    floor: float = 8.0) -> dict[str, float]:
+    """Alarm level h of the CUSUM from held-out healthy residuals.
+
+    Runs the detector without an alarm level over ``residual / band`` of every segment (the
+    pitch, roll and yaw-rate channels the monitor alarms on) and sets
+    ``h = max(floor, CUSUM_MARGIN * largest statistic)``: the healthy data seen in training
+    then never alarms, with margin for what it did not show.
+    """
+    from rudder_fd.detectors import CusumDetector
+
+    peak = 0.0
+    for seg in residuals:
+        det = CusumDetector(channels=4, drift=drift, h=1e12)        # never alarms, never capped
+        for row in seg / band:
+            det.update(row)
+            g = np.maximum(det.g_pos, det.g_neg)
+            peak = max(peak, float(g[0]), float(g[1]), float(g[3]))
+    return {'h': max(floor, CUSUM_MARGIN * peak), 'drift': drift, 'healthy_peak': peak,
+            'margin': CUSUM_MARGIN}
 
 
 class _TickView:
@@ -194,7 +222,8 @@ def train_model(bags: Sequence[Path], out: Path, vehicle: Vehicle, *, method: Me
     save_model(out, trained, meta)
     model = load_model(out)
     front = FeatureFrontEnd(rate_hz, vehicle.sensors, denoise=method.denoise)
-    res = _residuals(model, calib_segments, rate_hz, window, front.kappa_out)
+    per_segment = _residuals(model, calib_segments, rate_hz, window, front.kappa_out)
+    res = np.concatenate(per_segment) if per_segment else np.zeros((0, 4))
     if res.shape[0] < 100:
         raise RudderFdError(f'only {res.shape[0]} held-out ticks to calibrate the threshold; '
                             'give longer healthy bags')
@@ -203,6 +232,7 @@ def train_model(bags: Sequence[Path], out: Path, vehicle: Vehicle, *, method: Me
     current_model = fit_current_model(all_currents, np.concatenate([s.commands for s in segments]),
                                       np.concatenate([s.speed for s in segments]), rate_hz=rate_hz)
     meta['threshold'] = calib.to_dict()
+    meta['cusum'] = calibrate_cusum(per_segment, 1.96 * np.asarray(calib.sigma) + front.kappa_out)
     meta['current_model'] = current_model.to_dict()
     metrics = {name: {'mae': float(np.mean(np.abs(res[:, i]))),
                       'rmse': float(np.sqrt(np.mean(res[:, i] ** 2)))} for i, name in enumerate(CHANNELS)}

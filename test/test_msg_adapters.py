@@ -324,3 +324,9 @@ def test_fast_cdr_odd_frame_ids() -> None:
     for frame_id in ('', 'a', 'ab', 'abc', 'abcd', 'sensor_ned_frame'):
         msg.header.frame_id = frame_id
         assert cdr.serialize(msg, ma.TWIST_COV_STAMPED) == bytes(ma.TYPESTORE.serialize_cdr(msg, ma.TWIST_COV_STAMPED))
+
+
+def test_zero_quaternion_is_an_adapter_error() -> None:
+    from msg_adapters.convert import euler_from_quat
+    with pytest.raises(ma.AdapterError, match='no orientation'):
+        euler_from_quat((0.0, 0.0, 0.0, 0.0))

@@ -53,9 +53,10 @@ class BagSamples:
         names = {**bag.stream_topics, **(topics or {})}
         self.topics = {stream: names[stream] for stream in INPUT_STREAMS}
         for stream, topic in self.topics.items():
-            if topic not in bag.topics:
-                raise BagError(f'bag {bag.path} has no topic {topic} ({INPUT_STREAMS[stream]}); '
-                               f'its topics are {", ".join(bag.topics)}')
+            if topic not in bag.topics or bag.topics[topic].count == 0:
+                present = ', '.join(t for t, info in bag.topics.items() if info.count) or 'none'
+                raise BagError(f'bag {bag.path} has no messages on {topic} ({INPUT_STREAMS[stream]}); '
+                               f'topics with messages: {present}')
         self.dropped: Counter[str] = Counter()
 
     def __iter__(self) -> Iterator[Sample]:

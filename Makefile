@@ -11,7 +11,7 @@ OUT    ?= build/demo
 export AMENT_PREFIX_PATH := $(CURDIR)/$(VENV)
 export PYTHONWARNINGS := ignore::DeprecationWarning:torch.jit
 
-.PHONY: venv demo test bench clean
+.PHONY: venv demo model evaluate test bench clean
 
 venv: $(STAMP)
 
@@ -25,12 +25,28 @@ $(STAMP): setup.py setup.cfg requirements.txt
 	$(PIP) install --quiet --no-deps --no-build-isolation -e .
 	touch $@
 
+TRAIN_SCENARIOS := healthy_survey healthy_turns healthy_zigzag healthy_depth_changes healthy_rough
+
+# The main job on shipped defaults: a mission whose starboard fin deflects 15 deg down at
+# 300 s, analyzed with the shipped model.
 demo: $(STAMP)
 	rm -rf $(OUT)
-	$(VENV)/bin/rudder-fd simulate --scenario healthy_survey --duration 600 --seed 1 --out $(OUT)/healthy_survey
-	$(VENV)/bin/rudder-fd simulate --scenario healthy_survey --duration 600 --seed 2 \
-	    --fault starboard:deflection:-15@300 --out $(OUT)/starboard_down_15
+	$(VENV)/bin/rudder-fd simulate --scenario deflection_starboard_down --seed 2 --out $(OUT)/starboard_down_15
 	$(VENV)/bin/rudder-fd info $(OUT)/starboard_down_15
+	$(VENV)/bin/rudder-fd analyze --bag $(OUT)/starboard_down_15 --out $(OUT)/analysis
+
+# The shipped default model: five healthy missions of 900 s (seed 101), 500 epochs (Table 3).
+model: $(STAMP)
+	rm -rf build/train
+	for s in $(TRAIN_SCENARIOS); do \
+	    $(VENV)/bin/rudder-fd simulate --scenario $$s --duration 900 --seed 101 --out build/train/train_$$s || exit 1; \
+	done
+	$(VENV)/bin/rudder-fd train $(foreach s,$(TRAIN_SCENARIOS),--bag build/train/train_$(s)) \
+	    --out models/sailfish210.pt --epochs 500
+
+# The README's evaluation (about an hour on 2 cores); docs/evaluation.md is its output.
+evaluate: $(STAMP)
+	$(VENV)/bin/rudder-fd evaluate --work build/eval --out docs
 
 test: $(STAMP)
 	$(PY) -m pytest -q test

@@ -27,7 +27,7 @@ def read_version() -> str:
 
 
 def ros_data_files() -> list[tuple[str, list[str]]]:
-    """Files colcon installs for ROS: index marker, manifest, and config / launch if present.
+    """Files colcon installs for ROS: index marker, manifest, and config / launch / models if present.
 
     Paths are relative to this file, as colcon and setuptools expect.
     """
@@ -35,11 +35,19 @@ def ros_data_files() -> list[tuple[str, list[str]]]:
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE_NAME}']),
         (f'share/{PACKAGE_NAME}', ['package.xml']),
     ]
-    for folder, pattern in (('config', '*.yaml'), ('launch', '*.py')):
+    for folder, pattern in (('config', '*.yaml'), ('launch', '*.py'), ('models', '*.pt'), ('models', '*.json')):
         found = sorted(glob(f'{folder}/{pattern}', root_dir=HERE))
         if found:
             files.append((f'share/{PACKAGE_NAME}/{folder}', found))
-    return files
+    return _merge(files)
+
+
+def _merge(files: list[tuple[str, list[str]]]) -> list[tuple[str, list[str]]]:
+    """One entry per target folder."""
+    merged: dict[str, list[str]] = {}
+    for target, names in files:
+        merged.setdefault(target, []).extend(names)
+    return list(merged.items())
 
 
 setup(

@@ -122,24 +122,12 @@ class Bag:
         BagError
             A requested topic is not in the bag or cannot be deserialized.
         """
-        if topics is None:
-            conns = [c for cs in self._connections.values() for c in cs]
-        else:
-            wanted = list(topics)
-            missing = [t for t in wanted if t not in self._connections]
-            if missing:
-                raise BagError(f'bag {self.path} has no topic(s) {", ".join(missing)}')
-            conns = [c for t in wanted for c in self._connections[t]]
-        if not conns:
-            return
         store = convert.TYPESTORE
-        for conn in conns:
-            if conn.msgtype not in store.types:
-                raise BagError(f'bag {self.path}: unknown message type {conn.msgtype} on {conn.topic}')
+        names = list(self._connections) if topics is None else topics
         try:
-            for conn, t_ns, raw in self._reader.messages(connections=conns):
+            for conn, t_ns, raw in self.raw_messages(names):
                 yield BagMessage(conn.topic, t_ns, store.deserialize_cdr(raw, conn.msgtype))
-        except (ReaderError, SerdeError) as exc:
+        except SerdeError as exc:
             raise BagError(f'bag {self.path}: {" ".join(str(exc).split())}') from exc
 
     def raw_messages(self, topics: Iterable[str]) -> Iterator[tuple[Connection, int, bytes | memoryview]]:

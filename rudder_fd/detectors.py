@@ -417,8 +417,15 @@ class CurrentFaultDetector:
                  stall_a: float = 2.5, stall_fraction: float = 0.9, jam_hold_s: float = 2.0,
                  blade_off_hold_s: float = 1.5, blade_off_ratio: float = 0.3,
                  min_expected_load_a: float = 0.05, min_expected_sigmas: float = 5.0,
-                 transient_deg: float = 1.0, transient_s: float = 0.5) -> None:
+                 transient_deg: float = 1.0, transient_s: float = 0.5,
+                 partners: Sequence[int] | None = None, min_partner_load_a: float = 0.06,
+                 partner_deg: float = 2.0) -> None:
         self.rate_hz = _positive('CurrentFaultDetector: rate_hz', rate_hz)
+        # pair test: the fin that gets the same command (its pair partner) carries load while
+        # this one carries almost none; None: no pair test
+        self.partners = None if partners is None else [int(j) for j in partners]
+        self.min_partner_load_a = float(min_partner_load_a)
+        self.partner_rad = math.radians(partner_deg)
         self.stall_a = _positive('CurrentFaultDetector: stall_a', stall_a)
         if not 0 < stall_fraction <= 1:
             raise ValueError(f'CurrentFaultDetector: stall_fraction must be in (0, 1], got {stall_fraction}')
@@ -505,10 +512,20 @@ class CurrentFaultDetector:
                 self._state[i] = state = None
             if self.load_model is None:
                 continue
-            # blade off: load current far below the healthy load
+            # blade off: load current far below the healthy load, or far below the load its
+            # pair partner carries at the same command
             expected = self._gain[i] * v2 * abs(cmd)
-            judged = (math.isfinite(amps) and math.isfinite(expected) and t >= self._quiet_from[i] - _EPS_S
-                      and expected >= self._floor[i])
+            quiet = math.isfinite(amps) and t >= self._quiet_from[i] - _EPS_S
+            judged = quiet and math.isfinite(expected) and expected >= self._floor[i]
+            if self.partners is not None and quiet:
+                j = self.partners[i]
+                other, other_cmd = float(currents[j]), float(commands[j])
+                partner_load = other - self._idle[j]
+                if (math.isfinite(other) and t >= self._quiet_from[j] - _EPS_S
+                        and abs(other_cmd - cmd) <= self.partner_rad and partner_load >= self.min_partner_load_a
+                        and partner_load > expected):
+                    expected = partner_load
+                    judged = True
             if not judged:
                 self._blade_onset[i] = None
                 continue

@@ -109,6 +109,11 @@ def simulate_run(run: Run, bags: Path) -> Path:
     if run.faults:
         sc = sc.with_faults([parse_fault(f) for f in run.faults])
     out = bags / run.label
+    truth = out / 'truth.json'
+    if truth.is_file():           # the same scenario and seed make the same bag: keep it
+        old = json.loads(truth.read_text())
+        if old.get('seed') == run.seed and old.get('scenario') == json.loads(json.dumps(sc.to_dict())):
+            return out
     simulate_to_bag(sc, run.seed, out, overwrite=True)
     return out
 
@@ -170,6 +175,11 @@ def score_fault_run(run: Run, report: dict[str, Any]) -> dict[str, Any]:
         est = final.get('offset_deg_est')
         if truth['type'] == 'deflection' and est is not None and out['fin_ok']:
             out['offset_error_deg'] = abs(est - truth['offset_deg'])
+    typed = [e for e in after if e['type'] == truth['type']]
+    out['right_type_detected'] = bool(typed)
+    if typed:
+        out['right_type_delay_s'] = typed[0]['t_detect_s'] - onset
+        out['right_type_fin_ok'] = typed[0]['fin'] == truth['fin']
     out['outside_after_onset'] = {ch: report['channels'][ch]['outside_share_after_onset']
                                   for ch in ('pitch', 'roll', 'yaw_rate')}
     return out
@@ -238,6 +248,11 @@ def _aggregate(rows: list[dict[str, Any]]) -> dict[str, Any]:
            'false_alarms_before_onset': sum(r['false_alarms_before_onset'] for r in rows),
            'median_delay_s': statistics.median(delays) if delays else None,
            'max_delay_s': max(delays) if delays else None}
+    typed = [r for r in rows if r.get('right_type_detected')]
+    out['right_type_detected'] = len(typed)
+    out['right_type_fin_ok'] = sum(r['right_type_fin_ok'] for r in typed)
+    out['right_type_median_delay_s'] = (statistics.median(r['right_type_delay_s'] for r in typed)
+                                        if typed else None)
     errs = [r['offset_error_deg'] for r in det if 'offset_error_deg' in r]
     out['offset_error_median_deg'] = statistics.median(errs) if errs else None
     shares = [r['outside_after_onset']['roll'] for r in rows if r['outside_after_onset']['roll'] is not None]
@@ -301,6 +316,8 @@ def run_suite(suite: Suite, work: Path, out: Path, *, workers: int = 2,
         timings['speed'] = {'bag': suite.speed_run.label, 'bag_duration_s': single['duration_s'],
                             'rosbags_decode_s': decode, 'analyze_s': single['analyze_s'],
                             'ratio': single['analyze_s'] / decode}
+    (work / 'reports.json').write_text(json.dumps([{'key': list(k), 'report': v} for k, v in reports.items()])
+                                       + '\n', encoding='utf-8')
     results = summarize(suite, reports, timings)
     results['model_sha256'] = {m: json.loads(p.with_suffix('.json').read_text())['pt_sha256']
                                for m, p in model_paths.items()}
@@ -329,14 +346,17 @@ def markdown(r: dict[str, Any]) -> str:
         lines.append(f'| {method} | ' + ' | '.join(cells) + ' |')
     lines += ['', 'Units: deg (pitch, roll), deg/s^2 (yaw acceleration), deg/s (yaw rate).', '',
               '## Fault detection (SVD-LSTM)', '',
-              '| faults / detector | runs | detected | right fin | right fin and direction | right type | median delay (s) | max delay (s) | offset error median (deg) | alarms before onset |',
-              '|---|---|---|---|---|---|---|---|---|---|']
+              '| faults / detector | runs | detected | right fin | right fin and direction | right type | median delay (s) | max delay (s) | offset error median (deg) | alarms before onset | right type found (right fin) | its median delay (s) |',
+              '|---|---|---|---|---|---|---|---|---|---|---|---|']
     for name, a in r['faults'].items():
         lines.append(f'| {name} | {a["runs"]} | {a["detected"]} | {a["fin_ok"]} | {a["direction_ok"]} | '
                      f'{a["type_ok"]} | {_fmt(a["median_delay_s"])} | {_fmt(a["max_delay_s"])} | '
-                     f'{_fmt(a["offset_error_median_deg"], ".1f")} | {a["false_alarms_before_onset"]} |')
-    lines += ['', 'Delay: from the true onset to the first event. Deflection runs: healthy_survey, onset at '
-              '300 s; jam and blade off: healthy_zigzag, onset at 300 s.', '',
+                     f'{_fmt(a["offset_error_median_deg"], ".1f")} | {a["false_alarms_before_onset"]} | '
+                     f'{a["right_type_detected"]} ({a["right_type_fin_ok"]}) | {_fmt(a["right_type_median_delay_s"])} |')
+    lines += ['', 'Columns 3-9 judge the first event after the onset; the last two the first event of the true '
+              'type (a lost blade first shows as a deflection, then its current gives it away). Delay: from '
+              'the true onset. Deflection runs: healthy_survey, onset at 300 s; jam and blade off: '
+              'healthy_zigzag, onset at 300 s.', '',
               '## False alarms on healthy missions', '', '| model / detector | events | hours | per hour |',
               '|---|---|---|---|']
     for name, f in r['false_alarms'].items():

@@ -230,10 +230,15 @@ class Monitor:
             self._persist = PersistenceDetector(cfg.rate_hz, cfg.persistence_window_s,
                                                 cfg.persistence_fraction, channels=4)
         load = meta.get('current_model')
+        b = fin_effect_matrix(vehicle)
+        # fin-angle change (columns: a unit offset on each fin) with the same pitch and yaw
+        # moment and no roll moment, spread like the autopilot allocates
+        self._controlled = np.linalg.pinv(b) @ np.diag([0.0, 1.0, 1.0]) @ b
         self._current = CurrentFaultDetector(
             cfg.rate_hz, stall_a=vehicle.servo_current.stall_a, jam_hold_s=cfg.jam_hold_s,
             blade_off_hold_s=cfg.blade_off_hold_s,
-            load_model=CurrentLoadModel.from_dict(load) if load else None)
+            load_model=CurrentLoadModel.from_dict(load) if load else None,
+            partners=pair_partners(self._controlled))
         self.polarity = polarity_table(vehicle)
         self.latch = DiagnosisLatch(clear_s=cfg.clear_s)
         n_iso = max(1, round(cfg.isolation_window_s * cfg.rate_hz))
@@ -245,10 +250,6 @@ class Monitor:
         self._cmd_hist: deque[np.ndarray] = deque(maxlen=round(12.0 * cfg.rate_hz))
         self._base_gap = round(2.0 * cfg.rate_hz)     # baseline ends 2 s before the alarm
         self._cmd_base: np.ndarray | None = None
-        b = fin_effect_matrix(vehicle)
-        # fin-angle change (columns: a unit offset on each fin) with the same pitch and yaw
-        # moment and no roll moment, spread like the autopilot allocates
-        self._controlled = np.linalg.pinv(b) @ np.diag([0.0, 1.0, 1.0]) @ b
         nan4 = (math.nan,) * 4
         self.diagnosis = Diagnosis(0.0, Status.WARMUP, None, (), nan4, nan4)
         self.ticks = 0
@@ -400,6 +401,14 @@ class Monitor:
             threshold = tuple(float(v) for v in values[1])
         self.diagnosis = Diagnosis(t, status, fault, stale, residual, threshold)
         return self.diagnosis
+
+
+def pair_partners(controlled: np.ndarray) -> list[int]:
+    """For each fin, the fin the allocation moves most like it (its pair: top-bottom, port-starboard)."""
+    cols = controlled / np.maximum(np.linalg.norm(controlled, axis=0), 1e-12)
+    sim = cols.T @ cols
+    np.fill_diagonal(sim, -np.inf)
+    return [int(j) for j in np.argmax(sim, axis=1)]
 
 
 def _status_of(fault: FaultEvent | None) -> Status:

@@ -426,6 +426,9 @@ class CurrentFaultDetector:
         self.partners = None if partners is None else [int(j) for j in partners]
         self.min_partner_load_a = float(min_partner_load_a)
         self.partner_rad = math.radians(partner_deg)
+        # both blades clearly loaded and clear of stall, where load is about proportional to angle
+        self.partner_min_angle_rad = math.radians(3.0)
+        self.partner_max_angle_rad = math.radians(20.0)
         self.stall_a = _positive('CurrentFaultDetector: stall_a', stall_a)
         if not 0 < stall_fraction <= 1:
             raise ValueError(f'CurrentFaultDetector: stall_fraction must be in (0, 1], got {stall_fraction}')
@@ -467,7 +470,8 @@ class CurrentFaultDetector:
         return tuple(self._state)
 
     def update(self, t: float, currents: Sequence[float] | np.ndarray,
-               commands: Sequence[float] | np.ndarray, speed_mps: float) -> tuple[CurrentEvidence | None, ...]:
+               commands: Sequence[float] | np.ndarray, speed_mps: float,
+               offsets: Sequence[float] | None = None) -> tuple[CurrentEvidence | None, ...]:
         """Push one tick.
 
         Parameters
@@ -476,6 +480,8 @@ class CurrentFaultDetector:
         currents : (4,) servo currents (A), FINS order; NaN where unknown
         commands : (4,) fin commands (rad)
         speed_mps : speed through the water (m/s); NaN where unknown
+        offsets : (4,) known blade offsets (rad) of already diagnosed deflections: the blade
+            then sits at command + offset, and a blade near zero lift is not a lost blade
 
         Returns
         -------
@@ -514,17 +520,21 @@ class CurrentFaultDetector:
                 continue
             # blade off: load current far below the healthy load, or far below the load its
             # pair partner carries at the same command
-            expected = self._gain[i] * v2 * abs(cmd)
+            blade = cmd + (offsets[i] if offsets is not None else 0.0)
+            expected = self._gain[i] * v2 * abs(blade)
             quiet = math.isfinite(amps) and t >= self._quiet_from[i] - _EPS_S
             judged = quiet and math.isfinite(expected) and expected >= self._floor[i]
             if self.partners is not None and quiet:
                 j = self.partners[i]
                 other, other_cmd = float(currents[j]), float(commands[j])
-                partner_load = other - self._idle[j]
+                partner_blade = other_cmd + (offsets[j] if offsets is not None else 0.0)
+                own = (other - self._idle[j]) * abs(blade) / max(abs(partner_blade), 1e-3)
                 if (math.isfinite(other) and t >= self._quiet_from[j] - _EPS_S
-                        and abs(other_cmd - cmd) <= self.partner_rad and partner_load >= self.min_partner_load_a
-                        and partner_load > expected):
-                    expected = partner_load
+                        and min(abs(blade), abs(partner_blade)) >= self.partner_min_angle_rad
+                        and max(abs(blade), abs(partner_blade)) <= self.partner_max_angle_rad
+                        and abs(other_cmd - cmd) <= self.partner_rad and own >= self.min_partner_load_a
+                        and own > expected):
+                    expected = own
                     judged = True
             if not judged:
                 self._blade_onset[i] = None

@@ -82,6 +82,8 @@ class TickFeatures:
     speed : V = |(u, v, w)| (m/s)
     commands : (4,) fin commands (rad, FINS order)
     currents : (4,) fin currents (A) or NaN when none received
+    flow : (4,) local inflow angle at each fin (rad, in the fin's sign convention): the blade's
+        angle of attack is about command + offset + flow (zero without fin geometry)
     """
 
     t: float
@@ -92,6 +94,7 @@ class TickFeatures:
     speed: float
     commands: np.ndarray
     currents: np.ndarray
+    flow: np.ndarray
 
 
 class FeatureFrontEnd:
@@ -103,10 +106,14 @@ class FeatureFrontEnd:
     sensors : the vehicle file's sensor section (its accuracies give kappa)
     denoise : run the causal Hankel SVD on the raw channels (the SVD of SVD-LSTM)
     window, rank, span : Hankel window L, kept rank R and buffer length of the denoiser
+    fin_geometry : (positions (4, 3), + trailing-edge directions (4, 3)) of the fins, for the
+        local inflow angle at each fin; None: flow angles are zero
     """
 
     def __init__(self, rate_hz: float, sensors: Sensors, *, denoise: bool = True,
-                 window: int = 12, rank: int = 6, span: int = 36) -> None:
+                 window: int = 12, rank: int = 6, span: int = 36,
+                 fin_geometry: tuple[np.ndarray, np.ndarray] | None = None) -> None:
+        self._fin_geometry = fin_geometry
         self.rate_hz = rate_hz
         self.dt = 1.0 / rate_hz
         self.denoise = denoise
@@ -180,4 +187,13 @@ class FeatureFrontEnd:
         currents = (np.array(frame.current.currents) if frame.current is not None
                     else np.full(len(FINS), np.nan))
         return TickFeatures(frame.t, x, kappa, np.array([pitch, roll, rdot]), r, speed,
-                            np.array(deltas), currents)
+                            np.array(deltas), currents, self._flow(u, v, w, p, q, r))
+
+    def _flow(self, u: float, v: float, w: float, p: float, q: float, r: float) -> np.ndarray:
+        """Inflow angle at each fin, atan(v_t / u_f) with v_f = nu1 + omega x r_fin (rad)."""
+        if self._fin_geometry is None:
+            return np.zeros(len(FINS))
+        pos, t_dir = self._fin_geometry
+        omega = np.array([p, q, r])
+        vf = np.array([u, v, w]) + np.cross(omega, pos)
+        return np.arctan2(np.einsum('ij,ij->i', vf, t_dir), np.abs(vf[:, 0]) + 1e-9)

@@ -71,7 +71,7 @@ class MonitorConfig:
     rate_hz: float = 10.0
     detector: DetectorKind = DetectorKind.CUSUM
     cusum_drift: float = 0.5
-    cusum_h: float | None = None     # None: the model's calibrated value (see training)
+    cusum_h: float | None = None     # None: the model's calibrated values per channel (see training)
     persistence_window_s: float = 5.0
     persistence_fraction: float = 0.8
     yaw_rate_window_s: float = 2.0
@@ -215,15 +215,16 @@ class Monitor:
         self.on_tick = on_tick
         self.sync = Synchronizer(cfg.rate_hz, dict(cfg.timeouts_s) or None)
         denoise = meta.get('denoise', True)
-        self.front = FeatureFrontEnd(cfg.rate_hz, vehicle.sensors, denoise=denoise)
+        self.front = FeatureFrontEnd(cfg.rate_hz, vehicle.sensors, denoise=denoise,
+                                     fin_geometry=vehicle.fins.geometry())
         calib = meta.get('threshold')
         self.calibration = ThresholdCalibration.from_dict(calib) if calib else None
         self.engine = ResidualEngine(model, self.calibration, cfg.rate_hz, int(meta.get('window', 20)),
                                      cfg.yaw_rate_window_s, cfg.sensitivity_period_s, self.front.kappa_out)
         if cfg.detector is DetectorKind.CUSUM:
-            h = cfg.cusum_h if cfg.cusum_h is not None else float(meta.get('cusum', {}).get('h', 8.0))
-            self.cusum_h = h
-            self._cusum = CusumDetector(channels=4, drift=cfg.cusum_drift, h=h)
+            h = cfg.cusum_h if cfg.cusum_h is not None else meta.get('cusum', {}).get('h', 8.0)
+            self.cusum_h = tuple(float(v) for v in np.broadcast_to(np.asarray(h, dtype=float), (4,)))
+            self._cusum = [CusumDetector(channels=1, drift=cfg.cusum_drift, h=hc) for hc in self.cusum_h]
             self._persist = None
         else:
             self._cusum = None
@@ -264,8 +265,8 @@ class Monitor:
         """Clear every window (a bag looped, an input came back after being stale)."""
         self.front.reset()
         self.engine.reset()
-        if self._cusum is not None:
-            self._cusum.reset()
+        for det in self._cusum or ():
+            det.reset()
         if self._persist is not None:
             self._persist.reset()
         self._z_hist.clear()
@@ -301,7 +302,11 @@ class Monitor:
             self.skipped_ticks += 1
             return
         measured, predicted, residual, threshold = self.engine.push(tf)
-        evidence = self._current.update(frame.t, tf.currents, tf.commands, tf.speed)
+        latched = self.latch.latched
+        offsets = tf.flow.copy()
+        if latched is not None and latched.type is FaultType.DEFLECTION and latched.offset_deg_est is not None:
+            offsets[FINS.index(latched.fin)] += math.radians(latched.offset_deg_est)
+        evidence = self._current.update(frame.t, tf.currents, tf.commands, tf.speed, offsets)
         warm = self.front.warm and self.engine.ready
         alarm = (False,) * 4
         deflection: FaultEvent | None = None
@@ -326,7 +331,7 @@ class Monitor:
 
     def _alarms(self, z: np.ndarray) -> tuple[bool, bool, bool, bool]:
         if self._cusum is not None:
-            return tuple(bool(a) for a, _ in self._cusum.update(z))
+            return tuple(bool(det.update((zc,))[0][0]) for det, zc in zip(self._cusum, z))
         return tuple(bool(a) for a in self._persist.update(np.abs(z) > 1.0))
 
     def _isolate(self, t: float) -> FaultEvent | None:
@@ -359,6 +364,10 @@ class Monitor:
         zbar = np.mean(np.array(self._z_hist), axis=0)
         roll_res = float(np.mean(self._roll_hist))
         speed = float(np.mean(self._speed_hist))
+        rolls = np.array(self._roll_hist)
+        half = len(rolls) // 2
+        if abs(zbar[I_ROLL]) > 1.0 and not _persistent(rolls, half):
+            return None           # a manoeuvre transient swings or fades; a fault's residual stays
         if abs(zbar[I_ROLL]) <= 1.0 or self._cmd_base is None:
             iso = isolate({'roll': zbar[I_ROLL], 'pitch': zbar[I_PITCH], 'yaw': zbar[I_YAW_RATE]},
                           self.polarity)
@@ -401,6 +410,13 @@ class Monitor:
             threshold = tuple(float(v) for v in values[1])
         self.diagnosis = Diagnosis(t, status, fault, stale, residual, threshold)
         return self.diagnosis
+
+
+def _persistent(x: np.ndarray, half: int) -> bool:
+    """A step-like residual: one sign throughout, and the later half not fading below half the earlier."""
+    mean = float(np.mean(x))
+    same = float(np.mean(np.sign(x) == np.sign(mean)))
+    return same >= 0.9 and abs(float(np.mean(x[half:]))) >= 0.5 * abs(float(np.mean(x[:half])))
 
 
 def pair_partners(controlled: np.ndarray) -> list[int]:

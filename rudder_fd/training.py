@@ -153,35 +153,36 @@ CUSUM_MARGIN = 1.5
 
 
 def calibrate_cusum(residuals: Sequence[np.ndarray], band: np.ndarray, *, drift: float = 0.5,
-                    floor: float = 8.0) -> dict[str, float]:
-    """Alarm level h of the CUSUM from held-out healthy residuals.
+                    floor: float = 8.0) -> dict[str, Any]:
+    """Alarm level h of the CUSUM, per channel, from held-out healthy residuals.
 
-    Runs the detector without an alarm level over ``residual / band`` of every segment (the
-    pitch, roll and yaw-rate channels the monitor alarms on) and sets
-    ``h = max(floor, CUSUM_MARGIN * largest statistic)``: the healthy data seen in training
-    then never alarms, with margin for what it did not show.
+    Runs the detector without an alarm level over ``residual / band`` of every segment and
+    sets ``h_c = max(floor, CUSUM_MARGIN * largest statistic of channel c)``: the healthy data
+    seen in training then never alarms, with margin for what it did not show. Per channel,
+    because the channels differ: pitch during depth changes is predicted far worse than roll.
     """
     from rudder_fd.detectors import CusumDetector
 
-    peak = 0.0
+    peak = np.zeros(4)
     for seg in residuals:
         det = CusumDetector(channels=4, drift=drift, h=1e12)        # never alarms, never capped
         for row in seg / band:
             det.update(row)
-            g = np.maximum(det.g_pos, det.g_neg)
-            peak = max(peak, float(g[0]), float(g[1]), float(g[3]))
-    return {'h': max(floor, CUSUM_MARGIN * peak), 'drift': drift, 'healthy_peak': peak,
-            'margin': CUSUM_MARGIN}
+            peak = np.maximum(peak, np.maximum(det.g_pos, det.g_neg))
+    h = np.maximum(floor, CUSUM_MARGIN * peak)
+    return {'h': [float(v) for v in h], 'drift': drift, 'healthy_peak': [float(v) for v in peak],
+            'margin': CUSUM_MARGIN, 'channels': list(CHANNELS)}
 
 
 class _TickView:
     """A row of a segment seen as a TickFeatures (the residual engine reads these fields)."""
 
-    __slots__ = ('t', 'x', 'kappa', 'y', 'r', 'speed', 'commands', 'currents')
+    __slots__ = ('t', 'x', 'kappa', 'y', 'r', 'speed', 'commands', 'currents', 'flow')
 
     def __init__(self, seg: Segment, i: int) -> None:
         self.t, self.x, self.kappa, self.y = seg.t[i], seg.x[i], seg.kappa[i], seg.y[i]
         self.r, self.speed, self.commands, self.currents = seg.r[i], seg.speed[i], seg.commands[i], seg.currents[i]
+        self.flow = np.zeros(4)
 
 
 def train_model(bags: Sequence[Path], out: Path, vehicle: Vehicle, *, method: Method = Method.SVD_LSTM,

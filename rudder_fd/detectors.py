@@ -426,6 +426,8 @@ class CurrentFaultDetector:
         self.partners = None if partners is None else [int(j) for j in partners]
         self.min_partner_load_a = float(min_partner_load_a)
         self.partner_rad = math.radians(partner_deg)
+        # a bladeless servo draws its idle current plus friction: never this much load (A)
+        self.max_bladeless_load_a = 0.05
         # both blades clearly loaded and clear of stall, where load is about proportional to angle
         self.partner_min_angle_rad = math.radians(3.0)
         self.partner_max_angle_rad = math.radians(20.0)
@@ -524,22 +526,24 @@ class CurrentFaultDetector:
             expected = self._gain[i] * v2 * abs(blade)
             quiet = math.isfinite(amps) and t >= self._quiet_from[i] - _EPS_S
             judged = quiet and math.isfinite(expected) and expected >= self._floor[i]
-            if self.partners is not None and quiet:
+            if self.partners is not None:
+                # with a pair partner only the pair decides: both fins see the same water, so
+                # flow the sensors cannot see (waves) moves both loads alike
+                judged = False
                 j = self.partners[i]
                 other, other_cmd = float(currents[j]), float(commands[j])
                 partner_blade = other_cmd + (offsets[j] if offsets is not None else 0.0)
                 own = (other - self._idle[j]) * abs(blade) / max(abs(partner_blade), 1e-3)
-                if (math.isfinite(other) and t >= self._quiet_from[j] - _EPS_S
+                if (quiet and math.isfinite(other) and t >= self._quiet_from[j] - _EPS_S
                         and min(abs(blade), abs(partner_blade)) >= self.partner_min_angle_rad
                         and max(abs(blade), abs(partner_blade)) <= self.partner_max_angle_rad
-                        and abs(other_cmd - cmd) <= self.partner_rad and own >= self.min_partner_load_a
-                        and own > expected):
+                        and abs(other_cmd - cmd) <= self.partner_rad and own >= self.min_partner_load_a):
                     expected = own
                     judged = True
             if not judged:
                 self._blade_onset[i] = None
                 continue
-            if (amps - self._idle[i]) < self.blade_off_ratio * expected:
+            if (amps - self._idle[i]) < min(self.blade_off_ratio * expected, self.max_bladeless_load_a):
                 onset = self._blade_onset[i]
                 if onset is None:
                     onset = self._blade_onset[i] = t

@@ -74,7 +74,9 @@ class RlsModel:
     feature_names : sequence of str
         ``F`` names, one per feature column.
     forgetting : float
-        ``lambda`` in (0, 1]; 1 weighs all samples equally.
+        ``lambda`` in (0, 1]; 1 (default) weighs all samples equally. The model is frozen
+        after fitting, so with ``lambda < 1`` it would mostly fit the last training mission
+        (0.999 forgets within ~100 s at 10 Hz) and extrapolate badly to the others.
     delta : float
         Initial covariance ``P_0 = delta I`` (z-scored units).
     window : int
@@ -82,7 +84,7 @@ class RlsModel:
         both see the same samples; prediction uses the current step only.
     """
 
-    def __init__(self, feature_names: Sequence[str], *, forgetting: float = 0.999,
+    def __init__(self, feature_names: Sequence[str], *, forgetting: float = 1.0,
                  delta: float = 1e6, window: int = 20) -> None:
         if not 0.0 < forgetting <= 1.0:
             raise ValueError(f'forgetting must be in (0, 1], got {forgetting}')

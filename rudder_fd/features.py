@@ -113,7 +113,8 @@ class FeatureFrontEnd:
     def __init__(self, rate_hz: float, sensors: Sensors, *, denoise: bool = True,
                  window: int = 12, rank: int = 6, span: int = 36,
                  fin_geometry: tuple[np.ndarray, np.ndarray] | None = None) -> None:
-        self._fin_geometry = fin_geometry
+        self._fins = (None if fin_geometry is None else
+                      [tuple(map(float, (*pos, *t))) for pos, t in zip(*fin_geometry)])
         self.rate_hz = rate_hz
         self.dt = 1.0 / rate_hz
         self.denoise = denoise
@@ -191,9 +192,11 @@ class FeatureFrontEnd:
 
     def _flow(self, u: float, v: float, w: float, p: float, q: float, r: float) -> np.ndarray:
         """Inflow angle at each fin, atan(v_t / u_f) with v_f = nu1 + omega x r_fin (rad)."""
-        if self._fin_geometry is None:
+        if self._fins is None:
             return np.zeros(len(FINS))
-        pos, t_dir = self._fin_geometry
-        omega = np.array([p, q, r])
-        vf = np.array([u, v, w]) + np.cross(omega, pos)
-        return np.arctan2(np.einsum('ij,ij->i', vf, t_dir), np.abs(vf[:, 0]) + 1e-9)
+        out = []
+        for rx, ry, rz, tx, ty, tz in self._fins:
+            vx = u + q * rz - r * ry
+            vt = vx * tx + (v + r * rx - p * rz) * ty + (w + p * ry - q * rx) * tz
+            out.append(math.atan2(vt, abs(vx) + 1e-9))
+        return np.array(out)

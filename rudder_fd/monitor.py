@@ -76,7 +76,7 @@ class MonitorConfig:
     persistence_fraction: float = 0.8
     yaw_rate_window_s: float = 2.0
     sensitivity_period_s: float = 5.0
-    isolation_window_s: float = 2.0
+    isolation_window_s: float = 1.5
     isolation_min_score: float = 1.0
     min_offset_deg: float = 3.0      # a smaller implied offset is within the model's error
     jam_hold_s: float = 1.0
@@ -224,7 +224,9 @@ class Monitor:
         if cfg.detector is DetectorKind.CUSUM:
             h = cfg.cusum_h if cfg.cusum_h is not None else meta.get('cusum', {}).get('h', 8.0)
             self.cusum_h = tuple(float(v) for v in np.broadcast_to(np.asarray(h, dtype=float), (4,)))
-            self._cusum = [CusumDetector(channels=1, drift=cfg.cusum_drift, h=hc) for hc in self.cusum_h]
+            cal = meta.get('cusum', {})
+            drift, clip = float(cal.get('drift', cfg.cusum_drift)), float(cal.get('z_clip', 4.0))
+            self._cusum = [CusumDetector(channels=1, drift=drift, h=hc, z_clip=clip) for hc in self.cusum_h]
             self._persist = None
         else:
             self._cusum = None

@@ -153,7 +153,7 @@ CUSUM_MARGIN = 1.5
 
 
 def calibrate_cusum(residuals: Sequence[np.ndarray], band: np.ndarray, *, drift: float = 0.5,
-                    floor: float = 8.0) -> dict[str, Any]:
+                    z_clip: float = 8.0, floor: float = 8.0) -> dict[str, Any]:
     """Alarm level h of the CUSUM, per channel, from held-out healthy residuals.
 
     Runs the detector without an alarm level over ``residual / band`` of every segment and
@@ -165,12 +165,13 @@ def calibrate_cusum(residuals: Sequence[np.ndarray], band: np.ndarray, *, drift:
 
     peak = np.zeros(4)
     for seg in residuals:
-        det = CusumDetector(channels=4, drift=drift, h=1e12)        # never alarms, never capped
+        det = CusumDetector(channels=4, drift=drift, h=1e12, z_clip=z_clip)   # never alarms or caps
         for row in seg / band:
             det.update(row)
             peak = np.maximum(peak, np.maximum(det.g_pos, det.g_neg))
     h = np.maximum(floor, CUSUM_MARGIN * peak)
-    return {'h': [float(v) for v in h], 'drift': drift, 'healthy_peak': [float(v) for v in peak],
+    return {'h': [float(v) for v in h], 'drift': drift, 'z_clip': z_clip,
+            'healthy_peak': [float(v) for v in peak],
             'margin': CUSUM_MARGIN, 'channels': list(CHANNELS)}
 
 

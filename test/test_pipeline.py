@@ -72,8 +72,10 @@ def test_analyze_finds_the_fin_and_writes_report_and_figures(trained, capsys):
 
 
 def test_healthy_bag_gives_no_event(trained):
+    # the zigzag mission; false alarms per hour over 2.5 h of missions are counted by
+    # 'rudder-fd evaluate' with fully trained models (this one has 30 epochs on 800 s)
     out = trained / 'healthy_analysis'
-    assert main(['analyze', '--bag', str(trained / 'h1'), '--model', str(trained / 'model.pt'),
+    assert main(['analyze', '--bag', str(trained / 'h2'), '--model', str(trained / 'model.pt'),
                  '--out', str(out), '--no-figures']) == 0
     report = json.loads((out / 'report.json').read_text())
     assert report['events'] == []

@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from enum import Enum
 from typing import Any, Protocol
 
@@ -155,10 +155,6 @@ class ResidualEngine:
         self._r_hist: deque[float] = deque(maxlen=self._n_yaw + 1)
         self._sens_countdown = 0
         self._sensor_term = np.zeros(4)
-
-    def window_view(self) -> np.ndarray:
-        """The predictor's current input window (W', F), oldest row first (a view)."""
-        return self._x[self.window - self._filled:]
 
     @property
     def ready(self) -> bool:

@@ -25,7 +25,7 @@ $(STAMP): setup.py setup.cfg requirements.txt
 	$(PIP) install --quiet --no-deps --no-build-isolation -e .
 	touch $@
 
-TRAIN_SCENARIOS := healthy_survey healthy_turns healthy_zigzag healthy_depth_changes healthy_rough
+TRAIN_SCENARIOS := healthy_survey healthy_turns healthy_zigzag healthy_depth_changes healthy_rough healthy_combined
 
 # The main job on shipped defaults: a mission whose starboard fin deflects 15 deg down at
 # 300 s, analyzed with the shipped model.
@@ -35,7 +35,7 @@ demo: $(STAMP)
 	$(VENV)/bin/rudder-fd info $(OUT)/starboard_down_15
 	$(VENV)/bin/rudder-fd analyze --bag $(OUT)/starboard_down_15 --out $(OUT)/analysis
 
-# The shipped default model: five healthy missions of 900 s (seed 101), 500 epochs (Table 3).
+# The shipped default model: six healthy missions of 900 s (seed 101), 500 epochs (Table 3).
 model: $(STAMP)
 	rm -rf build/train
 	for s in $(TRAIN_SCENARIOS); do \

@@ -74,7 +74,8 @@ def _current_runs(seeds: tuple[int, ...], fins=FINS, onset=300.0) -> list[Run]:
 
 
 TRAIN_RUNS = tuple(Run(f'train_{s}', s, 101, 900.0) for s in
-                   ('healthy_survey', 'healthy_turns', 'healthy_zigzag', 'healthy_depth_changes', 'healthy_rough'))
+                   ('healthy_survey', 'healthy_turns', 'healthy_zigzag', 'healthy_depth_changes', 'healthy_rough',
+                    'healthy_combined'))
 
 
 def full_suite() -> Suite:

@@ -52,7 +52,7 @@ SCENARIO_DIR: Final[Path] = Path(__file__).resolve().parent.parent / 'data' / 's
 
 LIBRARY_FILES: Final[tuple[str, ...]] = (
     'healthy_survey', 'healthy_turns', 'healthy_zigzag', 'healthy_depth_changes',
-    'healthy_rough', 'healthy_mixed')
+    'healthy_rough', 'healthy_combined', 'healthy_mixed')
 """Library scenario files (stems in :data:`SCENARIO_DIR`), in the order they are listed."""
 
 DEFAULT_SCENARIO: Final[str] = 'healthy_survey'

@@ -152,9 +152,8 @@ class ResidualEngine:
     def reset(self) -> None:
         self._filled = 0
         self._yaw_res: deque[float] = deque(maxlen=self._n_yaw)
-        self._r_hist: deque[float] = deque(maxlen=self._n_yaw + 1)
         self._sens_countdown = 0
-        self._sensor_term = np.zeros(4)
+        self._threshold = np.full(4, np.inf)
 
     @property
     def ready(self) -> bool:
@@ -171,23 +170,19 @@ class ResidualEngine:
         pred3 = self.model.predict_window(xw)
         res3 = tf.y - pred3
         self._yaw_res.append(float(res3[2]))
-        self._r_hist.append(tf.r)
         yaw_rate_res = self.dt * sum(self._yaw_res)
         measured = np.array([tf.y[0], tf.y[1], tf.y[2], tf.r])
         predicted = np.array([pred3[0], pred3[1], pred3[2], tf.r - yaw_rate_res])
         residual = measured - predicted
-        if self._sens_countdown == 0:
+        if self._sens_countdown == 0 and self.calibration is not None:
+            # the threshold only changes with the sensor term, every sensitivity period
             sens = self.model.sensitivity(xw)                      # (3, F)
             term3 = sensor_accuracy_term(sens, tf.kappa, np.zeros(3))
-            self._sensor_term = np.array([term3[0], term3[1], term3[2],
-                                          term3[2] * self._n_yaw * self.dt]) + self._kappa_out
+            term = np.array([term3[0], term3[1], term3[2], term3[2] * self._n_yaw * self.dt]) + self._kappa_out
+            self._threshold = adaptive_threshold(self.calibration, term)
             self._sens_countdown = self._sens_every
         self._sens_countdown -= 1
-        if self.calibration is None:
-            threshold = np.full(4, np.inf)
-        else:
-            threshold = adaptive_threshold(self.calibration, self._sensor_term)
-        return measured, predicted, residual, threshold
+        return measured, predicted, residual, self._threshold
 
 
 class Monitor:
@@ -218,9 +213,9 @@ class Monitor:
         self.engine = ResidualEngine(model, self.calibration, cfg.rate_hz, int(meta.get('window', 20)),
                                      cfg.yaw_rate_window_s, cfg.sensitivity_period_s, self.front.kappa_out)
         if cfg.detector is DetectorKind.CUSUM:
-            h = cfg.cusum_h if cfg.cusum_h is not None else meta.get('cusum', {}).get('h', 8.0)
-            self.cusum_h = tuple(float(v) for v in np.broadcast_to(np.asarray(h, dtype=float), (4,)))
             cal = meta.get('cusum', {})
+            h = cfg.cusum_h if cfg.cusum_h is not None else cal.get('h', 8.0)
+            self.cusum_h = tuple(float(v) for v in np.broadcast_to(np.asarray(h, dtype=float), (4,)))
             drift, clip = float(cal.get('drift', cfg.cusum_drift)), float(cal.get('z_clip', 4.0))
             self._cusum = [CusumDetector(channels=1, drift=drift, h=hc, z_clip=clip) for hc in self.cusum_h]
             self._persist = None
@@ -288,7 +283,6 @@ class Monitor:
             if self.ticks > 1:          # the clock jumped (a looped bag): a new time base
                 self.latch.restart()
                 self._current.reset()
-        nan4 = (math.nan,) * 4
         if frame.stale:
             if self.diagnosis.status is not Status.STALE:
                 self.reset()

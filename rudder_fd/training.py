@@ -31,14 +31,11 @@ from rudder_fd.bag.samples import BagSamples
 from rudder_fd.detectors import fit_current_model
 from rudder_fd.errors import BagError, RudderFdError
 from rudder_fd.features import FEATURE_NAMES, TARGETS, FeatureFrontEnd
-from rudder_fd.monitor import CHANNELS, ResidualEngine
+from rudder_fd.monitor import CHANNELS, MonitorConfig, ResidualEngine
 from rudder_fd.samples import Sample
 from rudder_fd.sim.vehicle import Vehicle
 from rudder_fd.synchronizer import Synchronizer
 from rudder_fd.threshold import calibrate
-
-MODEL_FORMAT_KEYS = ('vehicle', 'rate_hz', 'feature_names', 'target_names')
-
 
 class Method(str, Enum):
     """Predictor kinds of Table 5."""
@@ -137,7 +134,8 @@ def _residuals(model: Any, calibration_segments: Sequence[Segment], rate_hz: flo
     """Per segment, (N_i, 4) residuals of the monitor's residual engine (after its warm-up)."""
     out = []
     for seg in calibration_segments:
-        engine = ResidualEngine(model, None, rate_hz, window, 2.0, 1e9, kappa_out)
+        engine = ResidualEngine(model, None, rate_hz, window, MonitorConfig().yaw_rate_window_s, 1e9,
+                                kappa_out)
         rows = []
         for i in range(len(seg)):
             _, _, res, _ = engine.push(_TickView(seg, i))

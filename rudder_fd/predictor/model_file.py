@@ -26,7 +26,7 @@ from rudder_fd.errors import ModelError
 from rudder_fd.predictor.dataset import TARGET_NAMES
 from rudder_fd.predictor.kernel import lstm_window
 from rudder_fd.predictor.lstm import TrainResult, WindowLSTM
-from rudder_fd.predictor.rls import AffineModel, RlsModel
+from rudder_fd.predictor.rls import RlsModel
 
 FORMAT_VERSION = 1
 """Version of the .pt / .json layout written by :func:`save_model`."""

@@ -72,6 +72,8 @@ setup(
     entry_points={
         'console_scripts': [
             'rudder-fd = rudder_fd.cli:main',
+            # `ros2 run rudder_fd monitor` (colcon puts it in lib/rudder_fd, see setup.cfg)
+            'monitor = rudder_fd.ros.monitor_node:main',
         ],
     },
     classifiers=[

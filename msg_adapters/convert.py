@@ -30,6 +30,10 @@ Topics (default names, as written by :class:`rudder_fd.bag.writer.BagWriter`)
 ``/rudder/current`` -- ``sensor_msgs/msg/JointState``, same names
     effort: servo current (A). A servo's current is its torque proxy, so ``effort`` carries
     amperes, not newton metres. position and velocity empty.
+``std_msgs/msg/Float64MultiArray`` (the live node's alternative for the last three)
+    no header, layout ignored. Propeller: ``data = [shaft speed (rad/s)]``; fin commands
+    (rad) and servo currents (A): ``data`` has 4 values, element i is fin ``fin_order[i]``
+    (default :data:`rudder_fd.fins.FINS` order).
 ``/sim/ground_truth`` -- ``nav_msgs/msg/Odometry``, frame_id ``map`` (ENU), child_frame_id
     ``base_link`` (FLU); simulator truth, not a sensor. pose.position (m, ENU) = (y, x, -z);
     pose.orientation as for the IMU; twist in the child frame: linear (u, -v, -w) m/s,
@@ -48,8 +52,13 @@ rosbags-deserialized messages alike. ``frame='auto'`` (default) takes a message 
 (FLU / ENU) unless its header.frame_id (for Odometry also its child_frame_id) ends in
 ``_ned`` or ``_frd``, in which case the data are taken as NED / FRD as they are;
 ``frame='rep103'`` or ``frame='ned'`` forces either. A sample's t is the stamp minus
-``time_origin_ns``, in seconds; yaw comes back wrapped to (-pi, pi]. Joint states are
-matched by name, so any joint order works.
+``time_origin_ns``, in seconds, unless the caller passes ``t`` (an unstamped message, a
+time base of its own); yaw comes back wrapped to (-pi, pi]. Joint states are matched by
+name, so any joint order works. Float64MultiArray carries no stamp, so its readers take t.
+
+Each :class:`AdapterError` a reader raises has a ``reason`` (``'length'``,
+``'unknown_joint'``, ``'missing_joint'``, ``'no_orientation'``, else ``'malformed'``), the
+drop reason :mod:`msg_adapters.validate` counts it under.
 """
 from __future__ import annotations
 
@@ -62,6 +71,7 @@ import numpy as np
 from rosbags.typesys import Stores, get_typestore
 
 from rudder_fd.errors import RudderFdError
+from rudder_fd.fins import FINS
 from rudder_fd.samples import (
     AhrsSample,
     DvlSample,
@@ -78,6 +88,8 @@ IMU: Final[str] = 'sensor_msgs/msg/Imu'
 TWIST_COV_STAMPED: Final[str] = 'geometry_msgs/msg/TwistWithCovarianceStamped'
 JOINT_STATE: Final[str] = 'sensor_msgs/msg/JointState'
 ODOMETRY: Final[str] = 'nav_msgs/msg/Odometry'
+TWIST_STAMPED: Final[str] = 'geometry_msgs/msg/TwistStamped'
+FLOAT64_ARRAY: Final[str] = 'std_msgs/msg/Float64MultiArray'
 
 _T = TYPESTORE.types
 _Time = _T['builtin_interfaces/msg/Time']
@@ -106,6 +118,7 @@ UNKNOWN_VARIANCE: Final[float] = 1e6
 """Variance marking a field as not measured (its unit squared)."""
 
 _NS_PER_S: Final[int] = 1_000_000_000
+_TWO_PI: Final[float] = 2.0 * math.pi
 _S = math.sqrt(0.5)
 _Q_P: Final = (0.0, _S, _S, 0.0)
 """(w, x, y, z) of P = R_enu_ned: 180 deg about (1, 1, 0) / sqrt 2."""
@@ -115,6 +128,33 @@ _Q_F: Final = (0.0, 1.0, 0.0, 0.0)
 
 class AdapterError(RudderFdError, ValueError):
     """A message cannot be turned into a sample (wrong array length, unknown joint, bad option)."""
+
+    reason: str = 'malformed'
+    """Drop reason of a message that raised this (see :data:`msg_adapters.validate.DROP_REASONS`)."""
+
+
+class LengthError(AdapterError):
+    """An array has the wrong number of values (JointState field vs names, Float64MultiArray)."""
+
+    reason = 'length'
+
+
+class UnknownJointError(AdapterError):
+    """A JointState names a joint that is not one of the expected ones."""
+
+    reason = 'unknown_joint'
+
+
+class MissingJointError(AdapterError):
+    """A JointState lacks an expected joint."""
+
+    reason = 'missing_joint'
+
+
+class NoOrientationError(AdapterError):
+    """A quaternion is zero (or near zero): the message carries no orientation."""
+
+    reason = 'no_orientation'
 
 
 @dataclass(frozen=True, slots=True)
@@ -201,7 +241,7 @@ def euler_from_quat(q: tuple[float, ...]) -> tuple[float, float, float]:
     w, x, y, z = q
     n = w * w + x * x + y * y + z * z
     if not n > 1e-12:          # also NaN: no orientation at all
-        raise AdapterError(f'quaternion {tuple(q)} has no orientation (norm {math.sqrt(n) if n >= 0 else n})')
+        raise NoOrientationError(f'quaternion {tuple(q)} has no orientation (norm {math.sqrt(n) if n >= 0 else n})')
     roll = math.atan2(2.0 * (w * x + y * z), n - 2.0 * (x * x + y * y))
     pitch = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x) / n)))
     yaw = math.atan2(2.0 * (w * z + x * y), n - 2.0 * (y * y + z * z))
@@ -293,7 +333,10 @@ def truth_to_blade_state(sample: TruthSample, time_origin_ns: int = 0,
 
 # --- ROS message -> sample -------------------------------------------------------------
 
-def _t(header: Any, time_origin_ns: int) -> float:
+def _t(header: Any, time_origin_ns: int, t: float | None = None) -> float:
+    """Sample time (s): ``t`` if given, else the stamp minus ``time_origin_ns``."""
+    if t is not None:
+        return t
     return (header.stamp.sec * _NS_PER_S + header.stamp.nanosec - time_origin_ns) / 1e9
 
 
@@ -308,18 +351,20 @@ def _is_ned(frame: str, *frame_ids: str) -> bool:
     raise AdapterError(f'unknown frame option {frame!r}; choices are {", ".join(FRAMES)}')
 
 
-def imu_to_ahrs(msg: Any, *, frame: str = 'auto', time_origin_ns: int = 0) -> AhrsSample:
+def imu_to_ahrs(msg: Any, *, frame: str = 'auto', time_origin_ns: int = 0,
+                t: float | None = None) -> AhrsSample:
     """AHRS sample of a ``sensor_msgs/msg/Imu`` (REP-103 unless NED / FRD, see module doc)."""
     ned = _is_ned(frame, msg.header.frame_id)
     o, w, a = msg.orientation, msg.angular_velocity, msg.linear_acceleration
     q = (o.w, o.x, o.y, o.z)
     roll, pitch, yaw = euler_from_quat(q if ned else enu_flu_to_ned_frd(q))
     sign = 1.0 if ned else -1.0
-    return AhrsSample(_t(msg.header, time_origin_ns), roll, pitch, yaw,
+    return AhrsSample(_t(msg.header, time_origin_ns, t), roll, pitch, yaw,
                       w.x, sign * w.y, sign * w.z, a.x, sign * a.y, sign * a.z)
 
 
-def twist_to_dvl(msg: Any, *, frame: str = 'auto', time_origin_ns: int = 0) -> DvlSample:
+def twist_to_dvl(msg: Any, *, frame: str = 'auto', time_origin_ns: int = 0,
+                 t: float | None = None) -> DvlSample:
     """DVL sample of a TwistWithCovarianceStamped, TwistStamped or Odometry (twist.linear)."""
     frame_ids = (msg.header.frame_id, getattr(msg, 'child_frame_id', ''))
     ned = _is_ned(frame, *frame_ids)
@@ -328,7 +373,7 @@ def twist_to_dvl(msg: Any, *, frame: str = 'auto', time_origin_ns: int = 0) -> D
         twist = twist.twist
     v = twist.linear
     sign = 1.0 if ned else -1.0
-    return DvlSample(_t(msg.header, time_origin_ns), v.x, sign * v.y, sign * v.z)
+    return DvlSample(_t(msg.header, time_origin_ns, t), v.x, sign * v.y, sign * v.z)
 
 
 def _joint_values(msg: Any, field: str, joints: tuple[str, ...], *, exclusive: bool) -> tuple[float, ...]:
@@ -340,16 +385,16 @@ def _joint_values(msg: Any, field: str, joints: tuple[str, ...], *, exclusive: b
     names = list(msg.name)
     values = getattr(msg, field)
     if len(values) != len(names):
-        raise AdapterError(
+        raise LengthError(
             f'JointState {field} has {len(values)} values for {len(names)} names {names}')
     index = {name: i for i, name in enumerate(names)}
     if exclusive:
         unknown = [name for name in names if name not in joints]
         if unknown:
-            raise AdapterError(f'unknown joint name(s) {unknown}; expected {list(joints)}')
+            raise UnknownJointError(f'unknown joint name(s) {unknown}; expected {list(joints)}')
     missing = [joint for joint in joints if joint not in index]
     if missing:
-        raise AdapterError(f'JointState lacks joint(s) {missing}; it names {names}')
+        raise MissingJointError(f'JointState lacks joint(s) {missing}; it names {names}')
     return tuple(float(values[index[joint]]) for joint in joints)
 
 
@@ -360,24 +405,78 @@ def _four(values: tuple[float, ...]) -> tuple[float, float, float, float]:
 
 
 def joint_state_to_propeller(msg: Any, *, joint: str = PROPELLER_JOINT,
-                             time_origin_ns: int = 0) -> PropellerSample:
+                             time_origin_ns: int = 0, t: float | None = None) -> PropellerSample:
     """Propeller sample (n in rev/s) of a JointState whose ``joint`` velocity is in rad/s."""
     (omega,) = _joint_values(msg, 'velocity', (joint,), exclusive=False)
-    return PropellerSample(_t(msg.header, time_origin_ns), omega / (2.0 * math.pi))
+    return PropellerSample(_t(msg.header, time_origin_ns, t), omega / _TWO_PI)
 
 
 def joint_state_to_fin_command(msg: Any, *, fin_joints: tuple[str, ...] = FIN_JOINTS,
-                               time_origin_ns: int = 0) -> FinCommandSample:
+                               time_origin_ns: int = 0, t: float | None = None) -> FinCommandSample:
     """Fin command sample of a JointState: position (rad) per fin joint, in FINS order."""
     angles = _four(_joint_values(msg, 'position', tuple(fin_joints), exclusive=True))
-    return FinCommandSample(_t(msg.header, time_origin_ns), angles)
+    return FinCommandSample(_t(msg.header, time_origin_ns, t), angles)
 
 
 def joint_state_to_fin_current(msg: Any, *, fin_joints: tuple[str, ...] = FIN_JOINTS,
-                               time_origin_ns: int = 0) -> FinCurrentSample:
+                               time_origin_ns: int = 0, t: float | None = None) -> FinCurrentSample:
     """Fin current sample of a JointState: effort = servo current (A) per fin, FINS order."""
     currents = _four(_joint_values(msg, 'effort', tuple(fin_joints), exclusive=True))
-    return FinCurrentSample(_t(msg.header, time_origin_ns), currents)
+    return FinCurrentSample(_t(msg.header, time_origin_ns, t), currents)
+
+
+@lru_cache(maxsize=32)
+def fin_permutation(fin_order: tuple[str, ...]) -> tuple[int, int, int, int]:
+    """Index into an array ordered by ``fin_order`` of each fin of FINS.
+
+    ``fin_order[i]`` names the fin of array element i; the result ``perm`` gives the
+    FINS-ordered values as ``data[perm[0]], ..., data[perm[3]]``. Raises AdapterError unless
+    ``fin_order`` is a permutation of FINS.
+    """
+    if len(fin_order) != len(FINS) or set(fin_order) != set(FINS):
+        raise AdapterError(f'fin_order {tuple(fin_order)} is not an order of the fins {", ".join(FINS)}')
+    a, b, c, d = (fin_order.index(fin) for fin in FINS)
+    return a, b, c, d
+
+
+def _array_fins(msg: Any, fin_order: tuple[str, ...], what: str) -> tuple[float, float, float, float]:
+    data = msg.data
+    if len(data) != 4:
+        raise LengthError(f'Float64MultiArray data has {len(data)} values; need 4 {what} '
+                          f'in order {list(fin_order)}')
+    a, b, c, d = fin_permutation(tuple(fin_order))
+    return float(data[a]), float(data[b]), float(data[c]), float(data[d])
+
+
+def array_to_propeller(msg: Any, t: float) -> PropellerSample:
+    """Propeller sample (n, rev/s) of a ``std_msgs/msg/Float64MultiArray`` ``[omega (rad/s)]``.
+
+    Parameters
+    ----------
+    msg : Float64MultiArray with exactly 1 value, the shaft speed (rad/s); layout ignored
+    t : sample time (s); the message has no stamp
+    """
+    data = msg.data
+    if len(data) != 1:
+        raise LengthError(f'Float64MultiArray data has {len(data)} values; need 1 (shaft speed, rad/s)')
+    return PropellerSample(t, float(data[0]) / _TWO_PI)
+
+
+def array_to_fin_command(msg: Any, t: float, fin_order: tuple[str, ...] = FINS) -> FinCommandSample:
+    """Fin command sample of a Float64MultiArray of 4 commanded angles (rad).
+
+    Parameters
+    ----------
+    msg : Float64MultiArray, data (4,) in rad, element i is fin ``fin_order[i]``; layout ignored
+    t : sample time (s); the message has no stamp
+    fin_order : fin names of the array elements, a permutation of FINS
+    """
+    return FinCommandSample(t, _array_fins(msg, fin_order, 'fin angles (rad)'))
+
+
+def array_to_fin_current(msg: Any, t: float, fin_order: tuple[str, ...] = FINS) -> FinCurrentSample:
+    """Fin current sample of a Float64MultiArray of 4 servo currents (A), as :func:`array_to_fin_command`."""
+    return FinCurrentSample(t, _array_fins(msg, fin_order, 'servo currents (A)'))
 
 
 def joint_state_to_fin_angles(msg: Any, *,

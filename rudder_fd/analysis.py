@@ -22,11 +22,25 @@ DEFAULT_MODEL_NAME = 'sailfish210.pt'
 
 
 def default_model_path() -> Path:
-    """The shipped default model: ``models/`` of the source tree, else the installed share dir."""
-    here = Path(__file__).resolve().parent.parent / 'models' / DEFAULT_MODEL_NAME
-    if here.is_file():
-        return here
-    return Path(sys.prefix) / 'share' / 'rudder_fd' / 'models' / DEFAULT_MODEL_NAME
+    """The shipped default model.
+
+    Looked up in the package's share directory (``share/rudder_fd/models``, found through the
+    ament index as ``get_package_share_directory`` does), then in ``models/`` of the source
+    tree (an editable install has no share directory), then under ``sys.prefix``.
+    """
+    candidates = []
+    try:
+        from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+    except ImportError:
+        pass
+    else:
+        try:
+            candidates.append(Path(get_package_share_directory('rudder_fd')) / 'models' / DEFAULT_MODEL_NAME)
+        except (PackageNotFoundError, ValueError, OSError):   # OSError: AMENT_PREFIX_PATH unset
+            pass
+    candidates.append(Path(__file__).resolve().parent.parent / 'models' / DEFAULT_MODEL_NAME)
+    candidates.append(Path(sys.prefix) / 'share' / 'rudder_fd' / 'models' / DEFAULT_MODEL_NAME)
+    return next((c for c in candidates if c.is_file()), candidates[-1])
 
 
 def load_monitor_model(path: Path | None, rate_hz: float = 10.0, vehicle: Vehicle | None = None):

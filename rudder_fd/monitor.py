@@ -270,8 +270,19 @@ class Monitor:
         self._cmd_hist.clear()
 
     def step(self, sample: Sample) -> Diagnosis:
-        """Take one sample; run every monitor tick it completes; return the current diagnosis."""
-        for frame in self.sync.push(sample):
+        """Take one sample; run every monitor tick it completes; return the current diagnosis.
+
+        When the sample restarts the synchronizer's series (the clock jumped back, or a gap
+        longer than its ``max_gap_s``), the previous verdict belongs to the old time base and is
+        replaced at once by WARMUP, before the first tick of the new series.
+        """
+        counters = self.sync.counters
+        resets = counters.resets
+        frames = self.sync.push(sample)
+        if counters.resets != resets:
+            nan4 = (math.nan,) * 4
+            self.diagnosis = Diagnosis(float(sample.t), Status.WARMUP, None, (), nan4, nan4)
+        for frame in frames:
             self._tick(frame)
         return self.diagnosis
 

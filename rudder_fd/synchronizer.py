@@ -15,11 +15,17 @@ Rules of :meth:`Synchronizer.push`, in order:
    are ignored: nothing is counted, no frame is emitted.
 2. A sample with a NaN / inf in any field (tuple elements included) is counted in
    ``rejected_nonfinite`` and dropped.
-3. A sample more than ``jump_back_s`` older than the newest accepted stamp of any input
+3. A sample more than ``jump_back_s`` older than the previous sample *of its own input*
    means the clock jumped backwards (a looped bag, a restarted simulator): everything is
-   reset, ``resets`` is counted, and the sample starts a new series.
-4. A sample older than the latest one of its own input is counted in ``out_of_order`` and
-   dropped (equal stamps replace the held value).
+   reset, ``resets`` is counted, and the sample starts a new series. Only an input's own
+   stamps decide: one input lagging behind the others (a reliable topic catching up, a
+   slow driver) is not a jump; its samples are held from the next tick and it shows as
+   stale while it lags more than its timeout.
+4. A sample older than the latest one of its own input (by at most ``jump_back_s``) is
+   counted in ``out_of_order`` and dropped (equal stamps replace the held value). So is,
+   after a jump, a sample of an input that has not jumped yet and still carries the old
+   series' time (more than ``jump_back_s`` ahead of the new series, not past the old one's
+   newest stamp): a straggler of the old series still in flight.
 5. Every tick ``t_k`` with ``t_last < t_k < sample.t`` is emitted, then the sample is stored.
    A sample stamped exactly ``t_k`` therefore belongs to tick ``t_k``, which is emitted when a
    later sample (of any input) arrives. A sample that arrives after ticks past its stamp have
@@ -228,6 +234,9 @@ class Synchronizer:
         self._newest_t = -math.inf
         self._next_k: int | None = None
         self._series_start = True
+        self._own_last: dict[str, float] = {}        # per input, newest accepted stamp; kept over resets
+        self._old_newest: float | None = None       # newest stamp of the series before a jump
+        self._not_jumped: set[str] = set()          # inputs still on the old series after a jump
 
     def reset(self) -> None:
         """Forget held values and the tick clock; the next frame has ``first_after_reset``.
@@ -239,6 +248,9 @@ class Synchronizer:
         self._newest_t = -math.inf
         self._next_k = None
         self._series_start = True
+        self._own_last = {}
+        self._old_newest = None
+        self._not_jumped = set()
 
     def push(self, sample: object) -> list[Frame]:
         """Take one sample; return the frames of the ticks it completes (often none).
@@ -260,12 +272,21 @@ class Synchronizer:
             self.counters.rejected_nonfinite[name] += 1
             return []
         t = float(sample.t)
-        if t < self._newest_t - self.jump_back_s:
+        if name in self._not_jumped:
+            if self._newest_t + self.jump_back_s < t <= self._old_newest + self.jump_back_s:
+                self.counters.out_of_order[name] += 1      # a straggler of the old series
+                return []
+            self._not_jumped.discard(name)                 # it joined the new series
+        elif name in self._own_last and t < self._own_last[name] - self.jump_back_s:
+            old_newest = self._newest_t
             self._auto_reset()
+            self._old_newest = old_newest
+            self._not_jumped = set(self._own_last) - {name}
         latest = self._latest[name]
         if latest is not None and t < latest.t:
             self.counters.out_of_order[name] += 1
             return []
+        self._own_last[name] = t
         next_k = self._next_k
         if next_k is not None and t <= next_k / self.rate_hz:
             # Fast path (most samples): tick next_k is at or after t, so no tick lies before t
@@ -289,7 +310,9 @@ class Synchronizer:
         return frames
 
     def _auto_reset(self) -> None:
+        own_last = self._own_last
         self.reset()
+        self._own_last = own_last        # the inputs' own clocks still tell a jump from a lag
         self.counters.resets += 1
 
     def _first_tick_at_or_after(self, t: float) -> int:

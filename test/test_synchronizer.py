@@ -250,3 +250,26 @@ def test_partial_timeouts_keep_defaults():
     sync = Synchronizer(timeouts_s={'dvl': 2.0})
     assert sync.timeouts_s['dvl'] == 2.0
     assert sync.timeouts_s['ahrs'] == DEFAULT_TIMEOUTS_S['ahrs']
+
+
+def test_an_input_lagging_the_others_is_not_a_clock_jump():
+    """A reliable topic catching up 1.5 s behind the rest: held late, stale, no reset."""
+    sync = Synchronizer(rate_hz=10.0, timeouts_s={'command': 1.0})
+    feed(sync, [ahrs(0.02 * k) for k in range(150)])            # ahrs up to 2.98 s
+    frames = feed(sync, [command(1.5), ahrs(3.0), ahrs(3.02)])
+    assert sync.counters.resets == 0
+    assert sync.counters.out_of_order['command'] == 0
+    assert frames[-1].command.t == 1.5 and 'command' in frames[-1].stale
+
+
+def test_after_a_jump_stragglers_of_the_old_series_are_dropped():
+    """A looped bag: AHRS jumps back first; a DVL sample of the old loop still arrives."""
+    sync = Synchronizer(rate_hz=10.0)
+    feed(sync, [ahrs(100.0 + 0.05 * k) for k in range(41)] + [dvl(101.0), dvl(101.9)])
+    feed(sync, [ahrs(0.0), ahrs(0.05)])
+    assert sync.counters.resets == 1
+    assert sync.push(dvl(102.1)) == []                          # old loop, in flight
+    assert sync.counters.out_of_order['dvl'] == 1
+    frames = feed(sync, [dvl(0.06), ahrs(0.1), ahrs(0.15)])     # the DVL joins the new loop
+    assert sync.counters.resets == 1
+    assert frames[-1].t == pytest.approx(0.1) and frames[-1].dvl.t == 0.06

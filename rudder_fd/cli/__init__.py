@@ -25,7 +25,8 @@ if TYPE_CHECKING:
     from collections.abc import Callable, Sequence
 
 # Subcommand modules under rudder_fd/cli/, in the order `--help` lists them.
-COMMANDS: tuple[str, ...] = ('simulate', 'info', 'vehicle', 'train', 'analyze', 'evaluate')
+COMMANDS: tuple[str, ...] = ('simulate', 'info', 'vehicle', 'train', 'analyze', 'evaluate',
+                            'monitor', 'replay', 'echo')
 
 EXIT_USAGE = 2  # bad arguments or a RudderFdError, as argparse uses for usage errors
 EXIT_INTERRUPTED = 130  # 128 + SIGINT
@@ -81,8 +82,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run ``rudder-fd`` with ``argv`` (default ``sys.argv[1:]``) and return the exit code."""
     _quiet_torchscript_warnings()
     parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    ros_args: list[str] = []
+    if '--ros-args' in argv:        # ROS arguments go to rclpy untouched
+        i = argv.index('--ros-args')
+        argv, ros_args = argv[:i], argv[i:]
     try:
         args = parser.parse_args(argv)
+        args.ros_args = ros_args
     except SystemExit as exc:
         return _exit_code(exc)
     run: Callable[[argparse.Namespace], int] | None = getattr(args, 'run', None)

@@ -1,0 +1,470 @@
+"""Validated input adapters for the live node: ROS message -> sample, or a counted drop.
+
+The node makes one :class:`InputAdapter` per input (kinds of
+:data:`rudder_fd.synchronizer.INPUTS`), all five sharing one :class:`TimeBase`, and calls
+``adapter.convert(msg, receive_ns)`` in each subscription callback. ``convert`` never raises:
+it returns the sample (SNAME / FRD, SI units, :mod:`rudder_fd.samples`) or ``None``, and
+counts every message in :class:`AdapterCounters` (received = accepted + dropped).
+
+Rules of :meth:`InputAdapter.convert`, in order:
+
+1. Stamp: ``header.stamp`` in ns since the epoch. A zero stamp (sec == 0 and nanosec == 0,
+   an unstamped message) or a type without a header (``std_msgs/msg/Float64MultiArray``)
+   takes ``receive_ns``, the node's clock at arrival. A nanosec outside [0, 1e9), or an
+   unstamped message with ``receive_ns <= 0`` (a sim-time clock not started yet), is
+   ``'malformed'``.
+2. Content: the :mod:`msg_adapters.convert` readers do the frame conversion (REP-103 or
+   NED / FRD, :data:`~msg_adapters.convert.FRAMES`) and raise for a zero quaternion
+   (``'no_orientation'``, also an Imu whose ``orientation_covariance[0]`` is -1, REP-145's
+   "no orientation estimate"), a length mismatch (``'length'``), a joint not expected
+   (``'unknown_joint'``) or missing (``'missing_joint'``). A used joint named twice is
+   ``'malformed'`` (which value would be meant?). A NaN / inf in a value that is used
+   (Imu orientation, rates, accelerations; DVL linear velocity; the joint values or array
+   elements read) is ``'nonfinite'``. Finite values of any magnitude are accepted; an Imu
+   quaternion too large to square is scaled by a power of two first, which is exact.
+   Float64MultiArray: 1 value (propeller, rad/s) or 4 (fins, element i is fin
+   ``fin_order[i]``), else ``'length'``. ``fin_signs`` multiply command angles only.
+3. Order: a stamp older than this adapter's previous accepted one by at most
+   ``jump_back_s`` is ``'stamp_backwards'``; by more it is a clock jump (a looped bag, a
+   restarted simulator): accepted and counted in ``time_jumps``. Equal stamps are accepted.
+4. Any other exception inside is ``'malformed'``.
+
+Sample time ``t = (stamp_ns - origin_ns) / 1e9`` with the origin of the shared
+:class:`TimeBase`, fixed by the first accepted message of any adapter and floored to a whole
+second, so a rudder_fd bag (t = 0 at a whole second) gives the same t as offline analysis.
+"""
+from __future__ import annotations
+
+import math
+import threading
+from collections import Counter
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from types import SimpleNamespace
+from typing import Any, Final
+
+from msg_adapters import convert
+from msg_adapters.convert import (
+    FIN_JOINTS,
+    FLOAT64_ARRAY,
+    FRAMES,
+    IMU,
+    JOINT_STATE,
+    ODOMETRY,
+    PROPELLER_JOINT,
+    TWIST_COV_STAMPED,
+    TWIST_STAMPED,
+    AdapterError,
+    NoOrientationError,
+)
+from rudder_fd.fins import FINS
+from rudder_fd.samples import (
+    AhrsSample,
+    DvlSample,
+    FinCommandSample,
+    FinCurrentSample,
+    PropellerSample,
+    Sample,
+)
+
+INPUT_TYPES: Final[dict[str, tuple[str, ...]]] = {
+    'ahrs': (IMU,),
+    'dvl': (TWIST_COV_STAMPED, TWIST_STAMPED, ODOMETRY),
+    'propeller': (JOINT_STATE, FLOAT64_ARRAY),   # array: [shaft speed (rad/s)]
+    'command': (JOINT_STATE, FLOAT64_ARRAY),     # array: 4 fin angles (rad), fin_order
+    'current': (JOINT_STATE, FLOAT64_ARRAY),     # array: 4 servo currents (A), fin_order
+}
+"""Input kind (:data:`rudder_fd.synchronizer.INPUTS`) -> accepted ROS type names."""
+
+DROP_REASONS: Final[tuple[str, ...]] = (
+    'nonfinite', 'length', 'unknown_joint', 'missing_joint', 'no_orientation',
+    'stamp_backwards', 'malformed')
+"""Keys of :attr:`AdapterCounters.dropped`."""
+
+_NS_PER_S: Final[int] = 1_000_000_000
+_HUGE_QUATERNION: Final[float] = 2.0 ** 500
+"""Sum of |quaternion components| above which it is scaled down before squaring (~3e150)."""
+_MAX_ERROR_CHARS: Final[int] = 300
+_isfinite: Final = math.isfinite
+
+
+def _floor_second(stamp_ns: int) -> int:
+    """``stamp_ns`` floored to a whole second (ns); floors toward -inf for negative stamps."""
+    return stamp_ns // _NS_PER_S * _NS_PER_S
+
+
+class TimeBase:
+    """Stamp (ns since the epoch) <-> sample time t (s), shared by the adapters of one node.
+
+    Parameters
+    ----------
+    origin_ns : ns since the epoch of t = 0, or None (default): fixed by the first stamp
+        :meth:`t_of` sees or the first message an :class:`InputAdapter` accepts, floored to
+        a whole second
+
+    Notes
+    -----
+    ``t = (stamp_ns - origin_ns) / 1e9``; t is negative for a stamp before the origin (after
+    a clock jump back). The origin never moves once fixed.
+    """
+
+    __slots__ = ('_lock', '_origin_ns')
+
+    def __init__(self, origin_ns: int | None = None) -> None:
+        if origin_ns is not None and (isinstance(origin_ns, bool) or not isinstance(origin_ns, int)):
+            raise AdapterError(f'TimeBase origin_ns must be an int (ns) or None, got {origin_ns!r}')
+        self._origin_ns = origin_ns
+        self._lock = threading.Lock()
+
+    @property
+    def origin_ns(self) -> int | None:
+        """ns since the epoch of t = 0 (a whole second unless given), None before the first stamp."""
+        return self._origin_ns
+
+    def _fix(self, origin_ns: int) -> int:
+        """Fix the origin to ``origin_ns`` unless it is set already; return the origin in force."""
+        with self._lock:
+            if self._origin_ns is None:
+                self._origin_ns = origin_ns
+            return self._origin_ns
+
+    def t_of(self, stamp_ns: int) -> float:
+        """Sample time (s) of a stamp (ns since the epoch); the first call fixes the origin."""
+        origin = self._origin_ns
+        if origin is None:
+            origin = self._fix(_floor_second(stamp_ns))
+        return (stamp_ns - origin) / 1e9
+
+    def stamp_ns_of(self, t: float) -> int:
+        """Stamp (ns since the epoch) of sample time ``t`` (s), rounded: the inverse of :meth:`t_of`."""
+        if self._origin_ns is None:
+            raise AdapterError('TimeBase has no origin yet: no message has been accepted')
+        return self._origin_ns + round(t * 1e9)
+
+
+@dataclass(frozen=True, slots=True)
+class AdapterOptions:
+    """How the adapters read messages; validated on construction.
+
+    Attributes
+    ----------
+    frame : 'auto' | 'rep103' | 'ned', frame convention of Imu and DVL messages
+        (see :data:`msg_adapters.convert.FRAMES` and the :mod:`msg_adapters.convert` doc)
+    fin_joints : (4,) JointState joint names of the fins, in FINS order, distinct
+    fin_order : (4,) fin of each Float64MultiArray element, a permutation of FINS
+    fin_signs : (4,) +1 or -1 per fin in FINS order, multiplies command angles (a vehicle
+        whose joint axes differ from the :mod:`rudder_fd.fins` sign convention)
+    propeller_joint : JointState joint name of the propeller shaft
+    jump_back_s : s, > 0; a stamp older than the input's previous one by more than this is a
+        clock jump (new time base), by less it is disorder (dropped)
+
+    Lists (as ROS parameters come) are accepted and stored as tuples.
+    """
+
+    frame: str = 'auto'
+    fin_joints: tuple[str, ...] = FIN_JOINTS
+    fin_order: tuple[str, ...] = FINS
+    fin_signs: tuple[float, ...] = (1.0, 1.0, 1.0, 1.0)
+    propeller_joint: str = PROPELLER_JOINT
+    jump_back_s: float = 1.0
+
+    def __post_init__(self) -> None:
+        if self.frame not in FRAMES:
+            raise AdapterError(f'AdapterOptions.frame must be one of {", ".join(FRAMES)}, got {self.frame!r}')
+        joints = self._strings('fin_joints', self.fin_joints)
+        if len(joints) != 4 or len(set(joints)) != 4 or not all(joints):
+            raise AdapterError(f'AdapterOptions.fin_joints must be 4 distinct non-empty joint names '
+                               f'(FINS order {", ".join(FINS)}), got {list(joints)}')
+        order = self._strings('fin_order', self.fin_order)
+        if len(order) != 4 or set(order) != set(FINS):
+            raise AdapterError(f'AdapterOptions.fin_order must be an order of the fins {", ".join(FINS)}, '
+                               f'got {list(order)}')
+        try:
+            signs = tuple(float(s) for s in self.fin_signs)
+        except (TypeError, ValueError):
+            signs = ()
+        if len(signs) != 4 or any(s not in (1.0, -1.0) for s in signs):
+            raise AdapterError(f'AdapterOptions.fin_signs must be 4 values each +1 or -1 (FINS order), '
+                               f'got {self.fin_signs!r}')
+        if not isinstance(self.propeller_joint, str) or not self.propeller_joint:
+            raise AdapterError(f'AdapterOptions.propeller_joint must be a non-empty joint name, '
+                               f'got {self.propeller_joint!r}')
+        try:
+            jump = float(self.jump_back_s)
+        except (TypeError, ValueError):
+            jump = math.nan
+        if not (_isfinite(jump) and jump > 0.0):
+            raise AdapterError(f'AdapterOptions.jump_back_s must be a finite number of seconds > 0, '
+                               f'got {self.jump_back_s!r}')
+        object.__setattr__(self, 'fin_joints', joints)
+        object.__setattr__(self, 'fin_order', order)
+        object.__setattr__(self, 'fin_signs', signs)
+        object.__setattr__(self, 'jump_back_s', jump)
+
+    @staticmethod
+    def _strings(name: str, value: Any) -> tuple[str, ...]:
+        if isinstance(value, str) or not all(isinstance(v, str) for v in value):
+            raise AdapterError(f'AdapterOptions.{name} must be a sequence of 4 names, got {value!r}')
+        return tuple(value)
+
+
+@dataclass
+class AdapterCounters:
+    """What one adapter did with its messages. Invariant: received == accepted + sum(dropped).
+
+    Attributes
+    ----------
+    received : messages passed to :meth:`InputAdapter.convert`
+    accepted : samples returned
+    dropped : drops by reason (keys from :data:`DROP_REASONS`)
+    time_jumps : accepted messages that jumped back more than ``jump_back_s`` (a new time base)
+    """
+
+    received: int = 0
+    accepted: int = 0
+    dropped: Counter[str] = field(default_factory=Counter)
+    time_jumps: int = 0
+
+
+class _Drop(AdapterError):
+    """Internal: a message dropped for ``reason``."""
+
+    def __init__(self, reason: str, message: str) -> None:
+        super().__init__(message)
+        self.reason = reason
+
+
+def _one_line(exc: BaseException) -> str:
+    try:
+        text = ' '.join(str(exc).split())
+    except Exception:  # noqa: BLE001 -- a broken __str__ must not break the callback
+        text = ''
+    if not isinstance(exc, AdapterError):
+        text = f'{type(exc).__name__}: {text}' if text else type(exc).__name__
+    if len(text) > _MAX_ERROR_CHARS:
+        text = text[:_MAX_ERROR_CHARS - 3] + '...'
+    return text
+
+
+def _nonfinite(values: tuple[float, ...], what: str) -> _Drop:
+    bad = [v for v in values if not _isfinite(v)]
+    return _Drop('nonfinite', f'{what} has non-finite value(s) {bad[:4]}')
+
+
+def _check_finite(values: tuple[float, ...], what: str) -> None:
+    """Raise a 'nonfinite' drop unless every value is finite (a sum overflow is re-checked)."""
+    if not _isfinite(sum(values)) and not all(_isfinite(v) for v in values):
+        raise _nonfinite(values, what)
+
+
+def _scaled_quaternion(o: Any) -> SimpleNamespace:
+    """``o`` (x, y, z, w) divided by a power of two (exact) so that its norm can be squared."""
+    _, exponent = math.frexp(max(abs(o.x), abs(o.y), abs(o.z), abs(o.w)))
+    return SimpleNamespace(x=math.ldexp(o.x, -exponent), y=math.ldexp(o.y, -exponent),
+                           z=math.ldexp(o.z, -exponent), w=math.ldexp(o.w, -exponent))
+
+
+_Reader = Callable[[Any, float], Sample]
+
+
+class InputAdapter:
+    """Turns the messages of one input into samples, validating and counting them.
+
+    Parameters
+    ----------
+    kind : input kind, a key of :data:`INPUT_TYPES` ('ahrs', 'dvl', 'propeller', 'command',
+        'current')
+    msg_type : ROS type name, one of ``INPUT_TYPES[kind]``
+    time_base : shared by the adapters of one node
+    options : frame, joint names, fin order and signs, jump threshold
+
+    Attributes
+    ----------
+    kind, msg_type, options, time_base : as given
+    counters : :class:`AdapterCounters`
+    last_error : one line, ``'<kind>: <why>'``, of the latest drop (None before one), for a
+        throttled log line
+
+    Raises
+    ------
+    AdapterError : unknown kind, or a type not accepted for it (the message lists the choices)
+    """
+
+    def __init__(self, kind: str, msg_type: str, time_base: TimeBase,
+                 options: AdapterOptions = AdapterOptions()) -> None:
+        if kind not in INPUT_TYPES:
+            raise AdapterError(f'unknown input kind {kind!r}; choices are {", ".join(INPUT_TYPES)}')
+        if msg_type not in INPUT_TYPES[kind]:
+            raise AdapterError(f'input {kind!r} does not accept type {msg_type!r}; '
+                               f'choices are {", ".join(INPUT_TYPES[kind])}')
+        if not isinstance(time_base, TimeBase):
+            raise AdapterError(f'time_base must be a TimeBase, got {type(time_base).__name__}')
+        if not isinstance(options, AdapterOptions):
+            raise AdapterError(f'options must be AdapterOptions, got {type(options).__name__}')
+        self.kind = kind
+        self.msg_type = msg_type
+        self.time_base = time_base
+        self.options = options
+        self.counters = AdapterCounters()
+        self.last_error: str | None = None
+        self._stamped = msg_type != FLOAT64_ARRAY
+        self._jump_ns = round(options.jump_back_s * 1e9)
+        self._prev_ns: int | None = None
+        self._signs = None if options.fin_signs == (1.0, 1.0, 1.0, 1.0) else options.fin_signs
+        self._read: _Reader = self._reader(kind, msg_type)
+        self._what = msg_type.rsplit('/', 1)[-1]
+
+    def __repr__(self) -> str:
+        return f'InputAdapter({self.kind!r}, {self.msg_type!r})'
+
+    # --- the hot path ------------------------------------------------------------------
+
+    def convert(self, msg: Any, receive_ns: int) -> Sample | None:
+        """Sample of ``msg``, or None if it is dropped; never raises.
+
+        Parameters
+        ----------
+        msg : a message of type :attr:`msg_type` (rclpy or rosbags; only attributes are read)
+        receive_ns : ns since the epoch, the node's clock at arrival; the stamp of an
+            unstamped message
+
+        Returns
+        -------
+        The sample (t in s on the shared :class:`TimeBase`), or None; either way counted in
+        :attr:`counters`, and a drop's reason in :attr:`last_error`.
+        """
+        counters = self.counters
+        counters.received += 1
+        try:
+            sample, stamp, jumped = self._convert(msg, receive_ns)
+        except Exception as exc:  # noqa: BLE001 -- by contract: count and drop, never raise
+            reason = getattr(exc, 'reason', 'malformed') if isinstance(exc, AdapterError) else 'malformed'
+            counters.dropped[reason if reason in DROP_REASONS else 'malformed'] += 1
+            self.last_error = f'{self.kind}: {_one_line(exc)}'
+            return None
+        self._prev_ns = stamp
+        if jumped:
+            counters.time_jumps += 1
+        counters.accepted += 1
+        return sample
+
+    def _convert(self, msg: Any, receive_ns: int) -> tuple[Sample, int, bool]:
+        if self._stamped:
+            stamp = msg.header.stamp
+            sec, nanosec = stamp.sec, stamp.nanosec
+            if not 0 <= nanosec < _NS_PER_S:
+                raise _Drop('malformed', f'header.stamp.nanosec {nanosec} is not in [0, 1e9)')
+            stamp_ns = sec * _NS_PER_S + nanosec
+            if stamp_ns == 0:
+                stamp_ns = self._receive_stamp(receive_ns, 'unstamped message (stamp 0)')
+        else:
+            stamp_ns = self._receive_stamp(receive_ns, f'{self._what} has no header')
+        base = self.time_base
+        origin = base.origin_ns
+        fixed = origin is not None
+        if not fixed:
+            origin = _floor_second(stamp_ns)
+        sample = self._read(msg, (stamp_ns - origin) / 1e9)
+        prev = self._prev_ns
+        jumped = False
+        if prev is not None and stamp_ns < prev:
+            if prev - stamp_ns <= self._jump_ns:
+                raise _Drop('stamp_backwards',
+                            f'stamp {stamp_ns / 1e9:.9f} s is {(prev - stamp_ns) / 1e9:.9f} s older than '
+                            f'the previous {prev / 1e9:.9f} s (jump_back_s {self.options.jump_back_s:g})')
+            jumped = True
+        if not fixed and base._fix(origin) != origin:    # another adapter fixed it meanwhile
+            sample = self._read(msg, base.t_of(stamp_ns))
+        return sample, stamp_ns, jumped
+
+    @staticmethod
+    def _receive_stamp(receive_ns: int, why: str) -> int:
+        if not receive_ns > 0:
+            raise _Drop('malformed', f'{why} and receive time {receive_ns!r} ns: the node clock has not started')
+        return receive_ns
+
+    # --- readers, one per (kind, msg_type) ---------------------------------------------
+
+    def _reader(self, kind: str, msg_type: str) -> _Reader:
+        if kind == 'ahrs':
+            return self._read_imu
+        if kind == 'dvl':
+            return self._read_dvl
+        if msg_type == FLOAT64_ARRAY:
+            if kind == 'propeller':
+                return self._read_array_propeller
+            if kind == 'command':
+                return self._read_array_command
+            return self._read_array_current
+        if kind == 'propeller':
+            return self._read_joint_propeller
+        if kind == 'command':
+            return self._read_joint_command
+        return self._read_joint_current
+
+    def _signed(self, sample: FinCommandSample) -> FinCommandSample:
+        signs = self._signs
+        if signs is None:
+            return sample
+        a = sample.angles
+        return FinCommandSample(sample.t, (a[0] * signs[0], a[1] * signs[1], a[2] * signs[2], a[3] * signs[3]))
+
+    def _read_imu(self, msg: Any, t: float) -> AhrsSample:
+        o, w, a = msg.orientation, msg.angular_velocity, msg.linear_acceleration
+        ox, oy, oz, ow = o.x, o.y, o.z, o.w
+        values = (ox, oy, oz, ow, w.x, w.y, w.z, a.x, a.y, a.z)
+        _check_finite(values, 'Imu orientation / angular_velocity / linear_acceleration')
+        if msg.orientation_covariance[0] == -1.0:
+            raise NoOrientationError('Imu orientation_covariance[0] is -1: no orientation estimate (REP-145)')
+        if not abs(ox) + abs(oy) + abs(oz) + abs(ow) < _HUGE_QUATERNION:
+            msg = SimpleNamespace(header=msg.header, orientation=_scaled_quaternion(o),
+                                  angular_velocity=w, linear_acceleration=a)
+        return convert.imu_to_ahrs(msg, frame=self.options.frame, t=t)
+
+    def _read_dvl(self, msg: Any, t: float) -> DvlSample:
+        s = convert.twist_to_dvl(msg, frame=self.options.frame, t=t)
+        _check_finite((s.u, s.v, s.w), f'{self._what} linear velocity')
+        return s
+
+    @staticmethod
+    def _unique_names(msg: Any) -> None:
+        names = msg.name
+        if len(set(names)) != len(names):
+            raise _Drop('malformed', f'JointState names a joint more than once: {list(names)}')
+
+    def _read_joint_command(self, msg: Any, t: float) -> FinCommandSample:
+        self._unique_names(msg)
+        s = convert.joint_state_to_fin_command(msg, fin_joints=self.options.fin_joints, t=t)
+        _check_finite(s.angles, 'JointState position')
+        return self._signed(s)
+
+    def _read_joint_current(self, msg: Any, t: float) -> FinCurrentSample:
+        self._unique_names(msg)
+        s = convert.joint_state_to_fin_current(msg, fin_joints=self.options.fin_joints, t=t)
+        _check_finite(s.currents, 'JointState effort')
+        return s
+
+    def _read_joint_propeller(self, msg: Any, t: float) -> PropellerSample:
+        joint = self.options.propeller_joint
+        if msg.name.count(joint) > 1:
+            raise _Drop('malformed', f'JointState names joint {joint!r} more than once: {list(msg.name)}')
+        s = convert.joint_state_to_propeller(msg, joint=joint, t=t)
+        if not _isfinite(s.n):
+            raise _Drop('nonfinite', f'JointState velocity of {joint!r} is {s.n * 2.0 * math.pi}')
+        return s
+
+    def _read_array_propeller(self, msg: Any, t: float) -> PropellerSample:
+        s = convert.array_to_propeller(msg, t)
+        if not _isfinite(s.n):
+            raise _Drop('nonfinite', f'Float64MultiArray shaft speed is {s.n * 2.0 * math.pi}')
+        return s
+
+    def _read_array_command(self, msg: Any, t: float) -> FinCommandSample:
+        s = convert.array_to_fin_command(msg, t, self.options.fin_order)
+        _check_finite(s.angles, 'Float64MultiArray data')
+        return self._signed(s)
+
+    def _read_array_current(self, msg: Any, t: float) -> FinCurrentSample:
+        s = convert.array_to_fin_current(msg, t, self.options.fin_order)
+        _check_finite(s.currents, 'Float64MultiArray data')
+        return s

@@ -28,12 +28,14 @@ $(STAMP): setup.py setup.cfg requirements.txt
 TRAIN_SCENARIOS := healthy_survey healthy_turns healthy_zigzag healthy_depth_changes healthy_rough healthy_combined
 
 # The main job on shipped defaults: a mission whose starboard fin deflects 15 deg down at
-# 300 s, analyzed with the shipped model.
+# 300 s, analyzed offline with the shipped model, then replayed at 20x through the monitor
+# node over DDS (monitor, replay and echo as three processes) with a final summary.
 demo: $(STAMP)
 	rm -rf $(OUT)
 	$(VENV)/bin/rudder-fd simulate --scenario deflection_starboard_down --seed 2 --out $(OUT)/starboard_down_15
 	$(VENV)/bin/rudder-fd info $(OUT)/starboard_down_15
 	$(VENV)/bin/rudder-fd analyze --bag $(OUT)/starboard_down_15 --out $(OUT)/analysis
+	$(PY) -m rudder_fd.ros.demo $(OUT)/starboard_down_15 --rate 20 --out $(OUT)/dds
 
 # The shipped default model: six healthy missions of 900 s (seed 101), 500 epochs (Table 3).
 model: $(STAMP)

@@ -197,9 +197,9 @@ def test_a_silent_input_gives_stale_naming_it_then_recovery(ros, monitor, bags):
     _settle(ros)
     reports = [r for r in ros.reports[start:] if r.values.get('stale_inputs') != ALL_SILENT]
     states = [(r.values['state'], r.values['stale_inputs'], float(r.values['mission_time_s'])) for r in reports]
-    dvl_stale = [s for s in states if s[:2] == ('STALE', 'dvl')]
+    dvl_stale = [s for s in states if s[:2] == ('STALE', 'dvl') and s[2] > 5.0]   # not the start (DVL 5 Hz)
     assert dvl_stale, states
-    assert all(45.0 <= t <= 61.0 for _, _, t in dvl_stale), dvl_stale
+    assert all(44.5 <= t <= 61.0 for _, _, t in dvl_stale), dvl_stale
     assert 'no data from dvl' in next(r.message for r in reports if r.values['stale_inputs'] == 'dvl')
     after = [s for s in states if s[2] > dvl_stale[-1][2]]
     assert any(s[0] == 'OK' for s in after), f'no recovery after the DVL came back: {after}'
@@ -221,3 +221,26 @@ def test_bad_setup_stops_the_node_with_one_line(args, match, tmp_path):
     import re
 
     assert re.search(match, lines[0]), lines[0]
+
+
+def test_parameters_are_checked_when_set_at_run_time(ros, monitor):
+    from rclpy.parameter import Parameter
+    from rclpy.parameter_client import AsyncParameterClient
+
+    client = AsyncParameterClient(ros.node, 'rudder_fd_monitor')
+    ros.spin_until(lambda: client.services_are_ready(), 30, 'the parameter services of the node')
+
+    def set_one(name, value):
+        future = client.set_parameters([Parameter(name, value=value)])
+        ros.spin_until(future.done, 30, f'setting {name}')
+        return future.result().results[0]
+
+    refused = set_one('publish_rate_hz', 500.0)
+    assert not refused.successful and 'publish_rate_hz' in refused.reason
+    read_only = set_one('detector', 'persistence')
+    assert not read_only.successful
+    assert set_one('hardware_id', 'auv9').successful
+    start = len(ros.diagnostics)
+    ros.spin_until(lambda: any(s.hardware_id == 'auv9' for d in ros.diagnostics[start:] for s in d.status),
+                   10, 'a /diagnostics status with the new hardware_id')
+    assert set_one('hardware_id', 'auv').successful

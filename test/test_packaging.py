@@ -185,6 +185,19 @@ def test_colcon_build_installs_a_runnable_command(tmp_path):
     for name in COMMANDS:
         assert name in result.stdout
 
+    # `ros2 run rudder_fd monitor`, and the files a launch of it needs
+    monitor = subprocess.run([str(prefix / 'lib/rudder_fd/monitor'), '--help'], capture_output=True, text=True,
+                             timeout=120, cwd=tmp_path, env=run_env)
+    assert monitor.returncode == 0 and '--params-file' in monitor.stdout, monitor.stderr
+    for installed in ('config/rudder_fd.yaml', 'launch/rudder_fd.launch.py', 'models/sailfish210.pt'):
+        assert (prefix / 'share/rudder_fd' / installed).is_file(), installed
+    # the shipped model is found through the share directory of the install
+    found = subprocess.run(
+        [sys.executable, '-c', 'from rudder_fd.analysis import default_model_path; print(default_model_path())'],
+        capture_output=True, text=True, timeout=60, cwd=tmp_path, check=True,
+        env=dict(run_env, AMENT_PREFIX_PATH=str(prefix)))
+    assert Path(found.stdout.strip()).is_relative_to(prefix / 'share/rudder_fd/models'), found.stdout
+
     # The installed copy, not the source tree, is what ran.
     where = subprocess.run(
         [sys.executable, '-c', 'import rudder_fd.cli, msg_adapters; '

@@ -40,7 +40,6 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from msg_adapters.validate import AdapterOptions, InputAdapter, TimeBase
-from rudder_fd.errors import RudderFdError
 from rudder_fd.monitor import Diagnosis, Monitor, MonitorConfig, Status, TickRecord
 from rudder_fd.reorder import ReorderBuffer
 from rudder_fd.ros import status as st
@@ -112,7 +111,7 @@ class MonitorNode(Node):
 
         s = self.settings
         model_path = s['model'] or None
-        model, vehicle = load_monitor_model(model_path if model_path is None else model_path)
+        model, vehicle = load_monitor_model(model_path)
         self.model_name = getattr(model, 'path', None)
         config = MonitorConfig(detector=s['detector'], clear_s=s['clear_s'], jam_hold_s=s['jam_hold_s'],
                                blade_off_hold_s=s['blade_off_hold_s'], isolation_window_s=s['isolation_window_s'],
@@ -126,6 +125,7 @@ class MonitorNode(Node):
                                  propeller_joint=s['propeller_joint'])
         self.adapters: dict[str, InputAdapter] = {}
         self.topics = s.topics()
+        self._topic_names = {kind: topic for kind, (topic, _) in self.topics.items()}
         input_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=s['qos_depth'],
                                reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE)
         self._subs = []
@@ -236,13 +236,14 @@ class MonitorNode(Node):
             self._log_change(diag)
 
     def _publish_fault(self, diag: Diagnosis) -> None:
-        records = st.fault_records(diag, hardware_id=self.settings['hardware_id'], stamp_of=self._stamp_s)
+        records = st.fault_records(diag, hardware_id=self.settings['hardware_id'], stamp_of=self._stamp_s,
+                                   topics=self._topic_names)
         stamp = self._stamp(diag.t) if self.time_base.origin_ns is not None else self.get_clock().now().to_msg()
         self._fault_pub.publish(st.diagnostic_array(records, stamp))
         self._published_key = self._key(diag)
 
     def _log_change(self, diag: Diagnosis) -> None:
-        text = st.describe(diag)
+        text = st.describe(diag, self._topic_names)
         log = self.get_logger()
         if diag.status is Status.ERROR:
             log.error(text)
@@ -270,7 +271,8 @@ class MonitorNode(Node):
 
     def _publish_diagnostics(self) -> None:
         diag = self.diagnosis
-        overall = st.fault_records(diag, hardware_id=self.settings['hardware_id'], stamp_of=self._stamp_s)[0]
+        overall = st.fault_records(diag, hardware_id=self.settings['hardware_id'], stamp_of=self._stamp_s,
+                                   topics=self._topic_names)[0]
         pairs: list[tuple[str, Any]] = list(overall.values)
         for kind, adapter in self.adapters.items():
             c = adapter.counters
@@ -357,4 +359,4 @@ def main(args: list[str] | None = None) -> int:
     return cli_main(['monitor', *argv])
 
 
-__all__ = ['MonitorNode', 'RudderFdError', 'main', 'run_node']
+__all__ = ['MonitorNode', 'main', 'run_node']

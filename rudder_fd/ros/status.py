@@ -35,7 +35,7 @@ A fin's status carries ``fault_level``, ``fault_type``, ``direction``, ``offset_
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Final
 
@@ -77,11 +77,15 @@ def _num(x: float | None, fmt: str = '.6g') -> str:
     return 'nan' if not math.isfinite(x) else format(x, fmt)
 
 
-def describe(diag: Diagnosis) -> str:
-    """One sentence for a diagnosis: what is wrong (or why there is no verdict) and what to do."""
+def describe(diag: Diagnosis, topics: Mapping[str, str] | None = None) -> str:
+    """One sentence for a diagnosis: what is wrong (or why there is no verdict) and what to do.
+
+    ``topics`` (input name -> topic) adds the topic of each silent input.
+    """
     fault = diag.fault
     if diag.status is Status.STALE:
-        silent = ', '.join(diag.stale) or 'inputs'
+        names = [f'{n} ({topics[n]})' if topics and n in topics else n for n in diag.stale]
+        silent = ', '.join(names) or 'inputs'
         head = f'no data from {silent}'
         if fault is None:
             return f'{head}: no diagnosis'
@@ -101,7 +105,8 @@ def _fault_text(fault: Any) -> str:
     return f'{fault.fin} fin {what}{offset}{direction} ({fault.level.value} fault): {fault.action}'
 
 
-def fault_records(diag: Diagnosis, *, hardware_id: str, stamp_of: Any) -> list[StatusRecord]:
+def fault_records(diag: Diagnosis, *, hardware_id: str, stamp_of: Any,
+                  topics: Mapping[str, str] | None = None) -> list[StatusRecord]:
     """The statuses of one ``/rudder_fault`` message (overall first, then one per fin).
 
     Parameters
@@ -109,6 +114,7 @@ def fault_records(diag: Diagnosis, *, hardware_id: str, stamp_of: Any) -> list[S
     diag : the monitor's diagnosis
     hardware_id : the vehicle's name, copied into every status
     stamp_of : ``t -> ROS time (s since the epoch)`` of monitor time ``t`` (s)
+    topics : input name -> topic, named in the message of a STALE verdict
     """
     fault = diag.fault
     level = _LEVEL_OF_STATUS[diag.status]
@@ -127,11 +133,12 @@ def fault_records(diag: Diagnosis, *, hardware_id: str, stamp_of: Any) -> list[S
     ]
     values += [(f'residual_{c}', _num(v)) for c, v in zip(CHANNELS, diag.residual)]
     values += [(f'threshold_{c}', _num(v)) for c, v in zip(CHANNELS, diag.threshold)]
-    records = [StatusRecord(OVERALL_NAME, level, describe(diag), hardware_id, tuple(values))]
+    text = describe(diag, topics)
+    records = [StatusRecord(OVERALL_NAME, level, text, hardware_id, tuple(values))]
     for fin in FINS:
         mine = fault is not None and fault.fin == fin
         if level == STALE:
-            fin_level, message = STALE, 'no diagnosis' if diag.status is Status.WARMUP else describe(diag)
+            fin_level, message = STALE, 'no diagnosis' if diag.status is Status.WARMUP else text
         elif mine:
             fin_level, message = level, _fault_text(fault)
         else:

@@ -57,8 +57,8 @@ rudder_fd_monitor:
     publish_signals: true
     # hold samples up to this long (s, sample time) to feed them in stamp order, as a bag is read offline; 0 = at once (least latency). Set about 1 when replaying faster than real time, so a topic the scheduler delays does not look stale (range [0, 10])
     reorder_window_s: 0.0
-    # subscription history depth of the inputs (sensor-data QoS, best effort) (range [1, 10000])
-    qos_depth: 50
+    # subscription history depth of the inputs (sensor-data QoS, best effort); 1000 holds 1 s of a 50 Hz AHRS replayed at 20x while the node is busy (range [1, 100000])
+    qos_depth: 1000
     # a latched fault clears after this long without evidence (s) (range [1, 86400])
     clear_s: 30.0
     # stall current held this long is a jam (s) (range [0.1, 30])

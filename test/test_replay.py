@@ -175,7 +175,8 @@ def test_replay_delivers_the_bag(bag: Recorded, listener: Listener, tmp_path: Pa
     assert stats['topics'] == {t: len(v) for t, v in bag.raw.items()}
     assert stats['loops'] == 1 and stats['rate'] == RATE
     assert stats['bag_s'] == pytest.approx((bag.end_ns - bag.start_ns) / 1e9)
-    assert stats['clock'] >= 20.0 / 0.01  # a tick at least every 10 ms of bag time
+    period_s = 0.01 * RATE          # the default: 100 /clock messages per second of wall time
+    assert stats['bag_s'] / period_s - 1 <= stats['clock'] <= stats['bag_s'] / period_s + 2
     assert len(clock) >= 0.9 * stats['clock']
     # paced: the last message is due 1 s after the first; never early
     assert stats['bag_s'] / RATE - 0.005 <= stats['wall_s'] < stats['bag_s'] / RATE + 1.0
@@ -290,10 +291,10 @@ def test_schedule_ticks_the_clock_before_messages_and_in_gaps() -> None:
     out = list(schedule(messages, period))
     assert [m for m in out if m[1] >= 0] == messages
     ticks = [t for t, key, _ in out if key < 0]
-    assert ticks == [100, 105, 115, 125, 135, 145, 150]
-    for i, (t, key, _) in enumerate(out):  # the clock has reached a message's time before it
+    assert ticks == [100, 110, 120, 130, 140, 150]
+    for i, (t, key, _) in enumerate(out):  # the clock is within a period of a message's time before it
         if key >= 0:
-            assert max(tt for tt, k, _ in out[:i] if k < 0) == t
+            assert t - period < max(tt for tt, k, _ in out[:i] if k < 0) <= t
     assert list(schedule(messages, None)) == messages
 
 

@@ -16,8 +16,9 @@ examples:
 Publishes every topic of the bag (or the --topics, minus --exclude) with the QoS the bag
 stored for it (the first offered profile; reliable, volatile, keep last 10 if none), as the
 raw bytes of the bag, paced by the log times divided by --rate. /clock carries the bag
-time (rosgraph_msgs/Clock, best effort, keep last 1, as ros2 bag play --clock), at least
-every --clock-period of bag time and before the messages of that time; nodes that should
+time (rosgraph_msgs/Clock, best effort, keep last 1, as ros2 bag play --clock) in steps of
+--clock-period of bag time (default: 100 per second of wall time, i.e. 0.01 s x rate), before
+the messages of that time; nodes that should
 follow the bag run with use_sim_time. With --loop the clock jumps back to the bag start at
 every pass. At the end (or on Ctrl-C, exit code 130) one line tells how many messages
 went out and the real-time factor reached; --stats writes the same as JSON
@@ -46,8 +47,9 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
                    help='skip the first S seconds of the bag (default: %(default)s)')
     p.add_argument('--duration', type=float, metavar='S',
                    help='play S seconds of bag time from --start (default: to the end)')
-    p.add_argument('--clock-period', type=float, default=0.01, metavar='S',
-                   help='largest step of bag time between two /clock messages (s, default: %(default)s)')
+    p.add_argument('--clock-period', type=float, default=None, metavar='S',
+                   help='step of bag time between two /clock messages (s, default: 0.01 x rate, '
+                        'i.e. 100 Hz of wall time)')
     p.add_argument('--no-clock', action='store_true', help='do not publish /clock')
     p.add_argument('--wait-for-subscribers', type=float, default=0.0, metavar='SECONDS',
                    help='before playing, wait up to SECONDS until every topic but /clock has a '
@@ -66,7 +68,8 @@ def run(args: argparse.Namespace) -> int:
     options = ReplayOptions(
         rate=args.rate, topics=args.topics, exclude=tuple(args.exclude),
         remap=dict(parse_remap(spec) for spec in args.remap), clock=not args.no_clock,
-        clock_period_s=args.clock_period, start_s=args.start, duration_s=args.duration,
+        clock_period_s=args.clock_period if args.clock_period is not None else 0.01 * max(args.rate, 1e-3),
+        start_s=args.start, duration_s=args.duration,
         loop=args.loop, wait_for_subscribers_s=args.wait_for_subscribers)
     stats = replay(args.bag, options)
     print(stats.summary(), flush=True)

@@ -296,11 +296,13 @@ class MonitorNode(Node):
 
 
 def _warm_up(model: Any) -> None:
-    """Run the predictor once on zeros: its first calls compile and allocate (about 70 ms)."""
+    """Run the predictor on zeros: its first calls compile, allocate and (TorchScript's
+    profiling executor) optimise, about 70 ms, better spent before the first message."""
     meta = model.metadata
     x = np.zeros((int(meta.get('window', 20)), len(meta.get('feature_names', ())) or 27))
-    model.predict_window(x)
-    model.sensitivity(x)
+    for _ in range(3):
+        model.predict_window(x)
+        model.sensitivity(x)
 
 
 def _message_class(msg_type: str) -> type:

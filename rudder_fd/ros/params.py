@@ -145,8 +145,8 @@ SPECS: Final[tuple[ParamSpec, ...]] = (
     ParamSpec('reorder_window_s', 0.0, 'hold samples up to this long (s, sample time) to feed them in stamp '
               'order, as a bag is read offline; 0 = at once (least latency). Set about 1 when replaying faster '
               'than real time, so a topic the scheduler delays does not look stale', 0.0, 10.0),
-    ParamSpec('qos_depth', 50, 'subscription history depth of the inputs (sensor-data QoS, best effort)',
-              1, 10000),
+    ParamSpec('qos_depth', 1000, 'subscription history depth of the inputs (sensor-data QoS, best effort); '
+              '1000 holds 1 s of a 50 Hz AHRS replayed at 20x while the node is busy', 1, 100000),
     ParamSpec('clear_s', 30.0, 'a latched fault clears after this long without evidence (s)', 1.0, 86400.0),
     ParamSpec('jam_hold_s', 1.0, 'stall current held this long is a jam (s)', 0.1, 30.0),
     ParamSpec('blade_off_hold_s', 1.5, 'near-zero load current held this long is a lost blade (s)', 0.1, 30.0),

@@ -249,12 +249,15 @@ def schedule(messages: Iterable[tuple[int, int, bytes]],
     ------
     (t_ns, key, raw)
         The messages unchanged, and clock ticks as ``(t_ns, -1, None)``: one at the time of
-        every message whose time is later than the last tick (before that message), and
-        in a gap longer than the period, ticks every period after the last one.
+        the first message, then one before every message at least a period after the last
+        tick (at that message's time), and in a gap longer than the period, ticks every
+        period after the last one. So ``/clock`` moves in steps of about a period, never
+        behind the messages by more than one, and its rate does not grow with the number of
+        topics.
     """
     last: int | None = None
     for t_ns, key, raw in messages:
-        if clock_period_ns is not None and (last is None or t_ns > last):
+        if clock_period_ns is not None and (last is None or t_ns >= last + clock_period_ns):
             if last is not None:
                 tick = last + clock_period_ns
                 while tick < t_ns:

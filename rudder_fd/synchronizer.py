@@ -234,7 +234,7 @@ class Synchronizer:
         self._newest_t = -math.inf
         self._next_k: int | None = None
         self._series_start = True
-        self._own_last: dict[str, float] = {}        # per input, newest accepted stamp; kept over resets
+        self._own_last: dict[str, float] = {}        # per input, last stamp before the latest auto reset
         self._old_newest: float | None = None       # newest stamp of the series before a jump
         self._not_jumped: set[str] = set()          # inputs still on the old series after a jump
 
@@ -272,21 +272,20 @@ class Synchronizer:
             self.counters.rejected_nonfinite[name] += 1
             return []
         t = float(sample.t)
-        if name in self._not_jumped:
-            if self._newest_t + self.jump_back_s < t <= self._old_newest + self.jump_back_s:
-                self.counters.out_of_order[name] += 1      # a straggler of the old series
-                return []
-            self._not_jumped.discard(name)                 # it joined the new series
-        elif name in self._own_last and t < self._own_last[name] - self.jump_back_s:
-            old_newest = self._newest_t
-            self._auto_reset()
-            self._old_newest = old_newest
-            self._not_jumped = set(self._own_last) - {name}
         latest = self._latest[name]
-        if latest is not None and t < latest.t:
-            self.counters.out_of_order[name] += 1
-            return []
-        self._own_last[name] = t
+        if latest is None:             # first sample of this input in the series
+            if self._not_jumped and name in self._not_jumped:
+                if self._newest_t + self.jump_back_s < t <= self._old_newest + self.jump_back_s:
+                    self.counters.out_of_order[name] += 1      # a straggler of the old series
+                    return []
+                self._not_jumped.discard(name)                 # it joined the new series
+            elif t < self._own_last.get(name, -math.inf) - self.jump_back_s:
+                self._jump(name)
+        elif t < latest.t:
+            if t >= latest.t - self.jump_back_s:
+                self.counters.out_of_order[name] += 1
+                return []
+            self._jump(name)
         next_k = self._next_k
         if next_k is not None and t <= next_k / self.rate_hz:
             # Fast path (most samples): tick next_k is at or after t, so no tick lies before t
@@ -310,10 +309,18 @@ class Synchronizer:
         return frames
 
     def _auto_reset(self) -> None:
-        own_last = self._own_last
+        # the inputs' own last stamps survive, to tell a later jump of theirs from a lag
+        own_last = {**self._own_last, **{n: s.t for n, s in self._latest.items() if s is not None}}
         self.reset()
-        self._own_last = own_last        # the inputs' own clocks still tell a jump from a lag
+        self._own_last = own_last
         self.counters.resets += 1
+
+    def _jump(self, name: str) -> None:
+        """Input ``name`` jumped back: a new series; inputs still on the old one are watched for stragglers."""
+        old_newest = self._newest_t
+        self._auto_reset()
+        self._old_newest = old_newest
+        self._not_jumped = set(self._own_last) - {name}
 
     def _first_tick_at_or_after(self, t: float) -> int:
         """Smallest k with ``k / rate_hz >= t`` (checked in the same arithmetic as the ticks)."""

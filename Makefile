@@ -11,7 +11,7 @@ OUT    ?= build/demo
 export AMENT_PREFIX_PATH := $(CURDIR)/$(VENV)
 export PYTHONWARNINGS := ignore::DeprecationWarning:torch.jit
 
-.PHONY: venv demo model evaluate test bench clean
+.PHONY: venv demo model evaluate test bench bench-node clean
 
 venv: $(STAMP)
 
@@ -55,6 +55,10 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	rm -rf build/bench && $(VENV)/bin/rudder-fd simulate --duration 3600 --seed 1 --out build/bench/h1
+
+# The monitor node over DDS: replay rates, latency, CPU at 1x, RSS over 30 min at 20x (~35 min).
+bench-node: $(STAMP)
+	$(PY) -m rudder_fd.bench.node_speed
 
 clean:
 	rm -rf $(VENV) build install log .pytest_cache .hypothesis *.egg-info

@@ -44,6 +44,9 @@ examples:
   rudder-fd simulate --scenario healthy_survey --duration 600 --seed 2 \\
       --fault starboard:deflection:-15@300 --out bags/starboard_down_15
   rudder-fd info bags/starboard_down_15
+  rudder-fd analyze --bag bags/starboard_down_15 --out results/starboard_down_15
+  rudder-fd monitor --use-sim-time -p reorder_window_s:=1.0 &     # the live node
+  rudder-fd replay bags/starboard_down_15 --rate 20 & rudder-fd echo
   rudder-fd <command> --help      options and examples of one command
 """
 

@@ -132,3 +132,8 @@ def test_fault_array_round_trip_and_echo_line():
     line = format_report(report)
     assert line.startswith('2026-01-01 00:01:43.0') and '+103.0 s' in line and 'ERROR' in line
     assert 'port fin lost its blade (Middle fault): continue to work and let the AUV surface using the thrusters' in line
+
+
+def test_echo_line_before_any_time():
+    report = st.FaultReport(0.0, st.STALE, 'no data from ahrs: no diagnosis', {'mission_time_s': 'nan'})
+    assert format_report(report).startswith('(no time yet)') and 'STALE' in format_report(report)

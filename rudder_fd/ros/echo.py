@@ -14,7 +14,10 @@ from rudder_fd.ros.status import FaultReport, read_fault_array
 
 def format_report(report: FaultReport) -> str:
     """One line: UTC time of the diagnosis, mission time, level and the status message."""
-    when = datetime.fromtimestamp(report.stamp_s, tz=timezone.utc).strftime('%Y-%m-%d %H:%M:%S.%f')[:-5]
+    if report.stamp_s > 0:
+        when = datetime.fromtimestamp(report.stamp_s, tz=timezone.utc).strftime('%Y-%m-%d %H:%M:%S.%f')[:-5]
+    else:                       # a sim-time node before the first /clock: no time yet
+        when = '(no time yet)'.ljust(21)
     try:
         mission = float(report.values.get('mission_time_s', 'nan'))
     except ValueError:

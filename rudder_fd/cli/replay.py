@@ -68,8 +68,7 @@ def run(args: argparse.Namespace) -> int:
     options = ReplayOptions(
         rate=args.rate, topics=args.topics, exclude=tuple(args.exclude),
         remap=dict(parse_remap(spec) for spec in args.remap), clock=not args.no_clock,
-        clock_period_s=args.clock_period if args.clock_period is not None else 0.01 * max(args.rate, 1e-3),
-        start_s=args.start, duration_s=args.duration,
+        clock_period_s=args.clock_period, start_s=args.start, duration_s=args.duration,
         loop=args.loop, wait_for_subscribers_s=args.wait_for_subscribers)
     stats = replay(args.bag, options)
     print(stats.summary(), flush=True)

@@ -47,6 +47,8 @@ from rudder_fd.ros.params import (
     DIAGNOSTICS_TOPIC,
     FAULT_TOPIC,
     NODE_NAME,
+    ROS_BUILTIN,
+    SPEC_BY_NAME,
     SPECS,
     NodeSettings,
     ParamError,
@@ -95,9 +97,9 @@ class MonitorNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
         for spec in SPECS:
             self.declare_parameter(spec.name, spec.default, _descriptor(spec))
-        unknown = sorted(set(getattr(self, '_parameter_overrides', {})) - {s.name for s in SPECS}
-                         - {'use_sim_time', 'start_type_description_service', 'qos_overrides'})
-        unknown = [u for u in unknown if not u.startswith('qos_overrides.')]
+        unknown = sorted(name for name in getattr(self, '_parameter_overrides', {})
+                         if name not in SPEC_BY_NAME and name not in ROS_BUILTIN
+                         and not name.startswith('qos_overrides.'))
         if unknown:
             raise ParamError(f'unknown parameter(s) {", ".join(unknown)} for node {self.get_name()!r}; '
                              f'known: {", ".join(s.name for s in SPECS)}')
@@ -142,11 +144,9 @@ class MonitorNode(Node):
                                   for name in ('residual', 'threshold', 'prediction'))
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._last_arrival = dict.fromkeys(INPUTS, -math.inf)   # steady s, per input
-        self._silent: tuple[str, ...] = ()
         self._published_key: tuple | None = None
         self._diag_override: Diagnosis | None = None
         self._latency_ms: deque[float] = deque(maxlen=_LATENCY_WINDOW)
-        self._tick_in_callback = False
         self._timer = None
         self._make_timer()
         self.get_logger().info(
@@ -163,10 +163,11 @@ class MonitorNode(Node):
         """Check choices and types of every set (ranges are rclpy's); apply run-time ones."""
         values = {}
         for p in params:
-            if p.name not in {s.name for s in SPECS}:
+            spec = SPEC_BY_NAME.get(p.name)
+            if spec is None:
                 continue
             try:
-                values[p.name] = next(s for s in SPECS if s.name == p.name).check(_plain(p.value))
+                values[p.name] = spec.check(_plain(p.value))
             except ValueError as exc:
                 return SetParametersResult(successful=False, reason=str(exc))
         if hasattr(self, 'settings') and values:
@@ -265,7 +266,6 @@ class MonitorNode(Node):
             if self._diag_override is None or self._key(override) != self._key(self._diag_override):
                 self._diag_override = override
                 self._maybe_publish_fault(override)
-        self._silent = silent
         self._publish_fault(self.diagnosis)
         self._publish_diagnostics()
 

@@ -254,8 +254,6 @@ def settings_from(values: Mapping[str, Any]) -> NodeSettings:
     dupes = sorted({t for t in topics if topics.count(t) > 1})
     if dupes:
         raise ParamError(f'parameters: two inputs on the same topic {", ".join(dupes)}')
-    if len(set(merged['fin_joints'])) != 4:
-        raise ParamError(f'parameters: fin_joints has duplicates: {merged["fin_joints"]}')
     return NodeSettings(merged)
 
 

@@ -5,8 +5,9 @@ of the bag (no deserialization), paced by the log times: message ``i`` goes out 
 ``start + (t_i - t_0) / rate``. Lateness never accumulates: a message that is due already is
 published at once and the next one keeps its own slot of the schedule. ``/clock``
 (``rosgraph_msgs/msg/Clock``) carries the bag time of the messages being published; it is
-published before the messages of that time and at least every ``clock_period_s`` of bag
-time, so nodes with ``use_sim_time`` follow the bag.
+published in steps of ``clock_period_s`` of bag time (default 0.01 s x rate: 100 messages
+per second of wall time) before the messages of that time, so nodes with ``use_sim_time``
+follow the bag.
 
 The pieces, from plain to ROS:
 
@@ -90,7 +91,8 @@ class ReplayOptions:
     exclude : bag topics not to play
     remap : bag topic (or ``/clock``) -> topic name to publish it on
     clock : publish ``/clock``
-    clock_period_s : largest step of bag time between two ``/clock`` messages (s, > 0)
+    clock_period_s : step of bag time between two ``/clock`` messages (s, > 0); None
+        (default): 0.01 s x rate, i.e. 100 per second of wall time
     start_s : bag time to skip from the bag's first message (s, >= 0)
     duration_s : play only this much bag time from ``start_s`` (s, > 0; None: to the end)
     loop : play again from the start until interrupted
@@ -108,7 +110,7 @@ class ReplayOptions:
     exclude: tuple[str, ...] = ()
     remap: Mapping[str, str] = field(default_factory=dict)
     clock: bool = True
-    clock_period_s: float = 0.01
+    clock_period_s: float | None = None
     start_s: float = 0.0
     duration_s: float | None = None
     loop: bool = False
@@ -117,6 +119,8 @@ class ReplayOptions:
     def __post_init__(self) -> None:
         if not (math.isfinite(self.rate) and self.rate > 0):
             raise ReplayError(f'rate must be a number > 0, got {self.rate}')
+        if self.clock_period_s is None:
+            object.__setattr__(self, 'clock_period_s', 0.01 * self.rate)
         if not (math.isfinite(self.clock_period_s) and self.clock_period_s > 0):
             raise ReplayError(f'clock period must be > 0 s, got {self.clock_period_s}')
         if not (math.isfinite(self.start_s) and self.start_s >= 0):

@@ -1,7 +1,7 @@
 """Validated input adapters for the live node: ROS message -> sample, or a counted drop.
 
 The node makes one :class:`InputAdapter` per input (kinds of
-:data:`rudder_fd.synchronizer.INPUTS`), all five sharing one :class:`TimeBase`, and calls
+:data:`rudder_fd.chain.synchronizer.INPUTS`), all five sharing one :class:`TimeBase`, and calls
 ``adapter.convert(msg, receive_ns)`` in each subscription callback. ``convert`` never raises:
 it returns the sample (SNAME / FRD, SI units, :mod:`rudder_fd.samples`) or ``None``, and
 counts every message in :class:`AdapterCounters` (received = accepted + dropped).
@@ -74,7 +74,7 @@ INPUT_TYPES: Final[dict[str, tuple[str, ...]]] = {
     'command': (JOINT_STATE, FLOAT64_ARRAY),     # array: 4 fin angles (rad), fin_order
     'current': (JOINT_STATE, FLOAT64_ARRAY),     # array: 4 servo currents (A), fin_order
 }
-"""Input kind (:data:`rudder_fd.synchronizer.INPUTS`) -> accepted ROS type names."""
+"""Input kind (:data:`rudder_fd.chain.synchronizer.INPUTS`) -> accepted ROS type names."""
 
 DROP_REASONS: Final[tuple[str, ...]] = (
     'nonfinite', 'length', 'unknown_joint', 'missing_joint', 'no_orientation',

@@ -1,6 +1,6 @@
 """Offline analysis of a bag: the streaming monitor over every sample, then a report.
 
-The same :class:`~rudder_fd.monitor.Monitor` the ROS node runs is driven sample by sample, so
+The same :class:`~rudder_fd.chain.monitor.Monitor` the ROS node runs is driven sample by sample, so
 the events here are the events the node would publish for the same bag.
 """
 from __future__ import annotations
@@ -13,8 +13,8 @@ from typing import Any
 from rudder_fd.bag.reader import open_bag
 from rudder_fd.bag.samples import BagSamples
 from rudder_fd.errors import ModelError
-from rudder_fd.features import FEATURE_NAMES, TARGETS
-from rudder_fd.monitor import Monitor, MonitorConfig
+from rudder_fd.chain.features import FEATURE_NAMES, TARGETS
+from rudder_fd.chain.monitor import Monitor, MonitorConfig
 from rudder_fd.report import REPORT_FORMAT, TickLog, channel_stats, write_figures, write_report
 from rudder_fd.sim.vehicle import Vehicle, load_vehicle
 
@@ -45,7 +45,7 @@ def default_model_path() -> Path:
 
 def load_monitor_model(path: Path | None, rate_hz: float = 10.0, vehicle: Vehicle | None = None):
     """Load a model (default: the shipped one), checking it fits this monitor; return (model, vehicle)."""
-    from rudder_fd.predictor import load_model
+    from rudder_fd.chain.predictor import load_model
 
     path = default_model_path() if path is None else Path(path)
     if not path.is_file():

@@ -125,7 +125,7 @@ def _analyze_task(args: tuple[str, str, str, str]) -> dict[str, Any]:
     warnings.filterwarnings('ignore', message=r'.*TorchScript')
     warnings.filterwarnings('ignore', message=r'.*torch\.jit')
     from rudder_fd.analysis import analyze_bag
-    from rudder_fd.monitor import MonitorConfig
+    from rudder_fd.chain.monitor import MonitorConfig
 
     bag, model, detector, label = args
     start = time.perf_counter()

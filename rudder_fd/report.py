@@ -41,7 +41,7 @@ from typing import Any
 
 import numpy as np
 
-from rudder_fd.monitor import CHANNELS, Status, TickRecord
+from rudder_fd.chain.monitor import CHANNELS, Status, TickRecord
 
 REPORT_FORMAT = 1
 UNITS = {'pitch': 'deg', 'roll': 'deg', 'yaw_acc': 'deg/s^2', 'yaw_rate': 'deg/s'}

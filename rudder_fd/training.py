@@ -28,14 +28,14 @@ import numpy as np
 from rudder_fd import __version__
 from rudder_fd.bag.reader import open_bag
 from rudder_fd.bag.samples import BagSamples
-from rudder_fd.detectors import fit_current_model
+from rudder_fd.chain.detectors import fit_current_model
 from rudder_fd.errors import BagError, RudderFdError
-from rudder_fd.features import FEATURE_NAMES, TARGETS, FeatureFrontEnd
-from rudder_fd.monitor import CHANNELS, MonitorConfig, ResidualEngine
+from rudder_fd.chain.features import FEATURE_NAMES, TARGETS, FeatureFrontEnd
+from rudder_fd.chain.monitor import CHANNELS, MonitorConfig, ResidualEngine
 from rudder_fd.samples import Sample
 from rudder_fd.sim.vehicle import Vehicle
-from rudder_fd.synchronizer import Synchronizer
-from rudder_fd.threshold import calibrate
+from rudder_fd.chain.synchronizer import Synchronizer
+from rudder_fd.chain.threshold import calibrate
 
 class Method(str, Enum):
     """Predictor kinds of Table 5."""
@@ -159,7 +159,7 @@ def calibrate_cusum(residuals: Sequence[np.ndarray], band: np.ndarray, *, drift:
     seen in training then never alarms, with margin for what it did not show. Per channel,
     because the channels differ: pitch during depth changes is predicted far worse than roll.
     """
-    from rudder_fd.detectors import CusumDetector
+    from rudder_fd.chain.detectors import CusumDetector
 
     peak = np.zeros(4)
     for seg in residuals:
@@ -190,8 +190,8 @@ def train_model(bags: Sequence[Path], out: Path, vehicle: Vehicle, *, method: Me
     """Fit, calibrate and save a model from healthy bags; see the module docstring."""
     import time
 
-    from rudder_fd.predictor import RlsModel, load_model, save_model, train_lstm
-    from rudder_fd.threshold import ThresholdCalibration
+    from rudder_fd.chain.predictor import RlsModel, load_model, save_model, train_lstm
+    from rudder_fd.chain.threshold import ThresholdCalibration
 
     start = time.perf_counter()
     if not bags:

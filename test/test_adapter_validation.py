@@ -21,7 +21,7 @@ from rudder_fd.samples import (
     FinCurrentSample,
     PropellerSample,
 )
-from rudder_fd.synchronizer import INPUTS
+from rudder_fd.chain.synchronizer import INPUTS
 
 ORIGIN = 1_767_225_600_000_000_000  # 2026-01-01T00:00:00Z (ns), a whole second
 RECEIVE = ORIGIN + 2_500_000_000     # the node's clock at arrival in most tests (ns)

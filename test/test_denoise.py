@@ -7,7 +7,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from rudder_fd.denoise import RANK, WINDOW, CausalDenoiser, hankel_denoise
+from rudder_fd.chain.denoise import RANK, WINDOW, CausalDenoiser, hankel_denoise
 
 TOL = 1e-9
 

@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from rudder_fd.detectors import (CurrentFaultDetector, CurrentLoadModel, CusumDetector,
+from rudder_fd.chain.detectors import (CurrentFaultDetector, CurrentLoadModel, CusumDetector,
                                  PersistenceDetector, fit_current_model, transient_mask)
-from rudder_fd.diagnosis import FaultType
+from rudder_fd.chain.diagnosis import FaultType
 from rudder_fd.fins import FINS
 
 RATE = 10.0

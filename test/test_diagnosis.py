@@ -5,7 +5,7 @@ import json
 
 import pytest
 
-from rudder_fd.diagnosis import (ACTION, LEVEL_OF, DiagnosisLatch, FaultEvent, FaultLevel,
+from rudder_fd.chain.diagnosis import (ACTION, LEVEL_OF, DiagnosisLatch, FaultEvent, FaultLevel,
                                  FaultType)
 from rudder_fd.fins import Direction
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from rudder_fd.fins import FINS, Direction, direction_of
-from rudder_fd.isolation import (AXES, estimate_offset_deg, isolate, moment_per_rad,
+from rudder_fd.chain.isolation import (AXES, estimate_offset_deg, isolate, moment_per_rad,
                                  polarity_table)
 from rudder_fd.samples import TruthSample
 from rudder_fd.sim.checks import fault_moment_table

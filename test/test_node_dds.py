@@ -24,7 +24,7 @@ from rudder_fd.analysis import analyze_bag
 from rudder_fd.bag.reader import open_bag
 from rudder_fd.ros.monitor_node import FAULT_QOS
 from rudder_fd.ros.status import read_fault_array
-from rudder_fd.synchronizer import INPUTS
+from rudder_fd.chain.synchronizer import INPUTS
 
 RATE = 20.0
 # (name, simulate arguments): 140-160 s missions with the fault early enough to be found

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from rudder_fd.diagnosis import ACTION, FaultEvent, FaultLevel
-from rudder_fd.monitor import Diagnosis, Status
+from rudder_fd.chain.diagnosis import ACTION, FaultEvent, FaultLevel
+from rudder_fd.chain.monitor import Diagnosis, Status
 from rudder_fd.ros import status as st
 from rudder_fd.ros.echo import format_report
 from rudder_fd.ros.params import SPECS, ParamError, defaults, load_params_file, settings_from, yaml_text

@@ -29,7 +29,7 @@ def trained(tmp_path_factory):
 
 
 def test_core_imports_no_rclpy():
-    code = ('import sys; import rudder_fd.monitor, rudder_fd.training, rudder_fd.analysis; '
+    code = ('import sys; import rudder_fd.chain.monitor, rudder_fd.training, rudder_fd.analysis; '
             'bad = [m for m in sys.modules if m.split(".")[0] in ("rclpy", "rosidl_runtime_py")]; '
             'print(bad); sys.exit(1 if bad else 0)')
     proc = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=120)
@@ -114,7 +114,7 @@ def test_bag_without_a_required_topic_names_it(trained, tmp_path, capsys):
 
 def _monitor(trained):
     from rudder_fd.analysis import load_monitor_model
-    from rudder_fd.monitor import Monitor
+    from rudder_fd.chain.monitor import Monitor
     model, vehicle = load_monitor_model(trained / 'model.pt')
     return Monitor(model, vehicle)
 

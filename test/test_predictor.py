@@ -10,10 +10,10 @@ import pytest
 import torch
 
 from rudder_fd.errors import ModelError
-from rudder_fd.predictor import (
+from rudder_fd.chain.predictor import (
     TARGET_NAMES, LoadedModel, RlsModel, TrainResult, WindowLSTM, load_model, save_model,
     train_lstm)
-from rudder_fd.predictor.dataset import Segment, split_by_time, window_ends
+from rudder_fd.chain.predictor.dataset import Segment, split_by_time, window_ends
 
 N_FEAT = 6
 NAMES = tuple(f'f{i}' for i in range(N_FEAT))

@@ -5,7 +5,7 @@ import random
 
 import pytest
 
-from rudder_fd.reorder import ReorderBuffer
+from rudder_fd.chain.reorder import ReorderBuffer
 from rudder_fd.samples import AhrsSample, DvlSample, FinCurrentSample
 
 

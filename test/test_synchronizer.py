@@ -13,7 +13,7 @@ from rudder_fd.samples import (
     PropellerSample,
     TruthSample,
 )
-from rudder_fd.synchronizer import DEFAULT_TIMEOUTS_S, INPUTS, Frame, Synchronizer
+from rudder_fd.chain.synchronizer import DEFAULT_TIMEOUTS_S, INPUTS, Frame, Synchronizer
 
 
 def ahrs(t: float, roll: float = 0.0) -> AhrsSample:

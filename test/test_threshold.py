@@ -8,7 +8,7 @@ import pytest
 from scipy import stats
 
 from rudder_fd.errors import ModelError
-from rudder_fd.threshold import (CHANNELS, ThresholdCalibration, adaptive_threshold, calibrate,
+from rudder_fd.chain.threshold import (CHANNELS, ThresholdCalibration, adaptive_threshold, calibrate,
                                  lilliefors, sensor_accuracy_term)
 
 

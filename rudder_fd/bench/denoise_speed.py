@@ -1,4 +1,4 @@
-"""Time :meth:`rudder_fd.denoise.CausalDenoiser.push` at the detector's shape.
+"""Time :meth:`rudder_fd.chain.denoise.CausalDenoiser.push` at the detector's shape.
 
 Usage::
 
@@ -16,7 +16,7 @@ import time
 
 import numpy as np
 
-from rudder_fd.denoise import RANK, WINDOW, CausalDenoiser
+from rudder_fd.chain.denoise import RANK, WINDOW, CausalDenoiser
 
 
 def signals(n_samples: int, n_channels: int, seed: int = 0) -> np.ndarray:

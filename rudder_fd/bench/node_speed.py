@@ -64,7 +64,7 @@ import numpy as np
 
 from rudder_fd.errors import RudderFdError
 from rudder_fd.ros.params import NODE_NAME, defaults
-from rudder_fd.synchronizer import INPUTS
+from rudder_fd.chain.synchronizer import INPUTS
 
 CACHE: Final[Path] = Path('build/bench')
 BAG: Final[Path] = CACHE / 'h1'

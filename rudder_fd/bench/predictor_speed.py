@@ -22,7 +22,7 @@ from typing import Callable, Sequence
 import numpy as np
 import torch
 
-from rudder_fd.predictor import RlsModel, load_model, save_model, train_lstm
+from rudder_fd.chain.predictor import RlsModel, load_model, save_model, train_lstm
 
 N_FEAT = 30
 WINDOW = 20

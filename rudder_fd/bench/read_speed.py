@@ -11,7 +11,7 @@ Prints seconds and microseconds per message (best of ``--repeats``) for
 (a) ``rosbags`` AnyReader decoding every message of the bag (``reader.deserialize``), the
     baseline of the goal "analyze takes at most 2x decoding the bag";
 (b) BagSamples: the five monitor inputs as samples (fast CDR decoders);
-(c) BagSamples feeding a :class:`~rudder_fd.synchronizer.Synchronizer`;
+(c) BagSamples feeding a :class:`~rudder_fd.chain.synchronizer.Synchronizer`;
 (r) with ``--reference``: the old path, ``Bag.messages`` (typestore) + the adapters.
 """
 from __future__ import annotations
@@ -27,7 +27,7 @@ import msg_adapters as ma
 from msg_adapters.convert import TYPESTORE
 from rudder_fd.bag.reader import open_bag
 from rudder_fd.bag.samples import BagSamples, _converters
-from rudder_fd.synchronizer import Synchronizer
+from rudder_fd.chain.synchronizer import Synchronizer
 
 
 def anyreader_decode(path: Path) -> int:

@@ -34,7 +34,7 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
 def run(args: argparse.Namespace) -> int:
     """Analyze and print the events."""
     from rudder_fd.analysis import analyze_bag
-    from rudder_fd.monitor import MonitorConfig
+    from rudder_fd.chain.monitor import MonitorConfig
 
     result = analyze_bag(args.bag, args.model, config=MonitorConfig(detector=args.detector),
                          out_dir=args.out, figures=not args.no_figures)

@@ -24,7 +24,7 @@ from typing import Any
 
 from rudder_fd.bag.reader import open_bag
 from rudder_fd.errors import RudderFdError
-from rudder_fd.synchronizer import INPUTS
+from rudder_fd.chain.synchronizer import INPUTS
 
 ALL_SILENT = ','.join(INPUTS)
 

@@ -1,6 +1,6 @@
 """The ROS 2 monitor node: five input topics in, ``/rudder_fault`` and ``/diagnostics`` out.
 
-A thin shell around :class:`rudder_fd.monitor.Monitor` (the same streaming core as
+A thin shell around :class:`rudder_fd.chain.monitor.Monitor` (the same streaming core as
 ``rudder-fd analyze``): each subscription callback turns its message into a sample with a
 validating adapter of :mod:`msg_adapters.validate` (bad messages dropped and counted) and
 steps the monitor; every monitor tick publishes the residual, threshold and prediction
@@ -40,8 +40,8 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from msg_adapters.validate import AdapterOptions, InputAdapter, TimeBase
-from rudder_fd.monitor import Diagnosis, Monitor, MonitorConfig, Status, TickRecord
-from rudder_fd.reorder import ReorderBuffer
+from rudder_fd.chain.monitor import Diagnosis, Monitor, MonitorConfig, Status, TickRecord
+from rudder_fd.chain.reorder import ReorderBuffer
 from rudder_fd.ros import status as st
 from rudder_fd.ros.params import (
     DIAGNOSTICS_TOPIC,
@@ -55,7 +55,7 @@ from rudder_fd.ros.params import (
     ParamSpec,
     settings_from,
 )
-from rudder_fd.synchronizer import INPUTS
+from rudder_fd.chain.synchronizer import INPUTS
 
 FAULT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.TRANSIENT_LOCAL)

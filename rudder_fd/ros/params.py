@@ -232,7 +232,7 @@ class NodeSettings:
         return self.values[name]
 
     def timeouts(self) -> tuple[tuple[str, float], ...]:
-        from rudder_fd.synchronizer import INPUTS
+        from rudder_fd.chain.synchronizer import INPUTS
 
         return tuple((name, float(self.values[f'timeout_{name}_s'])) for name in INPUTS)
 

@@ -39,9 +39,9 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Final
 
-from rudder_fd.diagnosis import ACTION, FaultLevel
+from rudder_fd.chain.diagnosis import ACTION, FaultLevel
 from rudder_fd.fins import FINS
-from rudder_fd.monitor import CHANNELS, Diagnosis, Status
+from rudder_fd.chain.monitor import CHANNELS, Diagnosis, Status
 
 OVERALL_NAME: Final[str] = 'rudder_fault'
 FIN_PREFIX: Final[str] = 'fin/'

@@ -1,9 +1,9 @@
 """Features: the regressors of the roll, pitch and yaw moment equations (the paper's Eq. 5, 9).
 
-Per monitor tick, from the held sensor values of a :class:`~rudder_fd.synchronizer.Frame`:
+Per monitor tick, from the held sensor values of a :class:`~rudder_fd.chain.synchronizer.Frame`:
 
 1. the raw channels (DVL u, v, w; AHRS p, q, r, roll, pitch, specific force; shaft speed n)
-   are denoised by the causal Hankel SVD of :mod:`rudder_fd.denoise` (section 3.3) when the
+   are denoised by the causal Hankel SVD of :mod:`rudder_fd.chain.denoise` (section 3.3) when the
    method asks for it;
 2. accelerations are derived: linear ones from the accelerometer,
    ``nu1_dot = f + R^T (0, 0, g) - omega x nu1``, angular ones by backward difference of
@@ -28,10 +28,10 @@ from typing import Final
 
 import numpy as np
 
-from rudder_fd.denoise import CausalDenoiser
+from rudder_fd.chain.denoise import CausalDenoiser
 from rudder_fd.fins import FINS
 from rudder_fd.sim.vehicle import G, Sensors
-from rudder_fd.synchronizer import Frame
+from rudder_fd.chain.synchronizer import Frame
 
 RAW_CHANNELS: Final[tuple[str, ...]] = (
     'u', 'v', 'w', 'p', 'q', 'r', 'roll', 'pitch', 'fx', 'fy', 'fz', 'n')

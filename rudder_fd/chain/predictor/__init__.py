@@ -6,10 +6,10 @@ pair and load into one :class:`LoadedModel` interface the monitor uses.
 """
 from __future__ import annotations
 
-from rudder_fd.predictor.dataset import TARGET_NAMES, ChannelMetrics, Segment
-from rudder_fd.predictor.lstm import EpochReport, LstmConfig, TrainResult, WindowLSTM, train_lstm
-from rudder_fd.predictor.model_file import FORMAT_VERSION, LoadedModel, load_model, save_model
-from rudder_fd.predictor.rls import AffineModel, RlsFit, RlsModel
+from rudder_fd.chain.predictor.dataset import TARGET_NAMES, ChannelMetrics, Segment
+from rudder_fd.chain.predictor.lstm import EpochReport, LstmConfig, TrainResult, WindowLSTM, train_lstm
+from rudder_fd.chain.predictor.model_file import FORMAT_VERSION, LoadedModel, load_model, save_model
+from rudder_fd.chain.predictor.rls import AffineModel, RlsFit, RlsModel
 
 __all__ = [
     'AffineModel', 'ChannelMetrics', 'EpochReport', 'FORMAT_VERSION', 'LoadedModel',

@@ -25,10 +25,10 @@ import numpy as np
 import torch
 from torch import Tensor, nn
 
-from rudder_fd.predictor.dataset import (
+from rudder_fd.chain.predictor.dataset import (
     TARGET_NAMES, ChannelMetrics, Segment, channel_metrics, check_segments, split_by_time,
     window_ends)
-from rudder_fd.predictor.lstm import STD_FLOOR
+from rudder_fd.chain.predictor.lstm import STD_FLOOR
 
 
 class AffineModel(nn.Module):

@@ -23,10 +23,10 @@ import numpy as np
 import torch
 
 from rudder_fd.errors import ModelError
-from rudder_fd.predictor.dataset import TARGET_NAMES
-from rudder_fd.predictor.kernel import lstm_window
-from rudder_fd.predictor.lstm import TrainResult, WindowLSTM
-from rudder_fd.predictor.rls import RlsModel
+from rudder_fd.chain.predictor.dataset import TARGET_NAMES
+from rudder_fd.chain.predictor.kernel import lstm_window
+from rudder_fd.chain.predictor.lstm import TrainResult, WindowLSTM
+from rudder_fd.chain.predictor.rls import RlsModel
 
 FORMAT_VERSION = 1
 """Version of the .pt / .json layout written by :func:`save_model`."""
@@ -225,7 +225,7 @@ class LoadedModel:
     def predict_window(self, x: np.ndarray) -> np.ndarray:
         """Predict the targets at the last step of one window (the 10 Hz path).
 
-        LSTM models run :func:`~rudder_fd.predictor.kernel.lstm_window` (numba, float64, one
+        LSTM models run :func:`~rudder_fd.chain.predictor.kernel.lstm_window` (numba, float64, one
         thread) on the weights of the loaded TorchScript module; RLS models evaluate
         ``theta x_last + b``. :meth:`predict_window_torch` is the TorchScript reference.
 

@@ -22,16 +22,16 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from rudder_fd.detectors import CurrentFaultDetector, CurrentLoadModel, CusumDetector, PersistenceDetector
-from rudder_fd.diagnosis import ACTION, LEVEL_OF, SEVERITY, DiagnosisLatch, FaultEvent, FaultLevel, FaultType
-from rudder_fd.features import FEATURE_NAMES, FeatureFrontEnd, TickFeatures
+from rudder_fd.chain.detectors import CurrentFaultDetector, CurrentLoadModel, CusumDetector, PersistenceDetector
+from rudder_fd.chain.diagnosis import ACTION, LEVEL_OF, SEVERITY, DiagnosisLatch, FaultEvent, FaultLevel, FaultType
+from rudder_fd.chain.features import FEATURE_NAMES, FeatureFrontEnd, TickFeatures
 from rudder_fd.fins import FINS, direction_of
-from rudder_fd.isolation import estimate_offset_deg, isolate, polarity_table
+from rudder_fd.chain.isolation import estimate_offset_deg, isolate, polarity_table
 from rudder_fd.samples import Sample
 from rudder_fd.sim.autopilot import fin_effect_matrix
 from rudder_fd.sim.vehicle import Vehicle
-from rudder_fd.synchronizer import Frame, Synchronizer
-from rudder_fd.threshold import ThresholdCalibration, adaptive_threshold, sensor_accuracy_term
+from rudder_fd.chain.synchronizer import Frame, Synchronizer
+from rudder_fd.chain.threshold import ThresholdCalibration, adaptive_threshold, sensor_accuracy_term
 
 CHANNELS = ('pitch', 'roll', 'yaw_acc', 'yaw_rate')
 I_PITCH, I_ROLL, I_YAW_ACC, I_YAW_RATE = range(4)
@@ -350,7 +350,7 @@ class Monitor:
         allocation does, with the opposite sign); the candidate best aligned with the
         observed change of the commands since before the alarm wins. Without a significant
         roll residual the residual sign pattern alone decides
-        (:func:`rudder_fd.isolation.isolate`).
+        (:func:`rudder_fd.chain.isolation.isolate`).
         """
         if self._iso_choice is not None:
             fin, sign = self._iso_choice

@@ -26,7 +26,7 @@ import numpy as np
 import torch
 from torch import Tensor, nn
 
-from rudder_fd.predictor.dataset import (
+from rudder_fd.chain.predictor.dataset import (
     TARGET_NAMES, ChannelMetrics, Segment, channel_metrics, check_segments, split_by_time,
     window_ends)
 
@@ -228,7 +228,7 @@ def train_lstm(segments: Sequence[Segment | tuple[np.ndarray, np.ndarray]],
         two runs with the same seed, data and thread count give the same weights.
     val_fraction : float
         Last share of every segment held out for validation (split in time, see
-        :mod:`rudder_fd.predictor.dataset`). The weights of the epoch with the lowest
+        :mod:`rudder_fd.chain.predictor.dataset`). The weights of the epoch with the lowest
         validation loss are kept; with ``val_fraction = 0`` the training loss decides and the
         metrics are on the training windows (noted in ``warnings``).
     progress : bool or callable

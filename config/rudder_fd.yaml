@@ -1,6 +1,6 @@
 # Parameters of the rudder_fd monitor node (rudder-fd monitor / ros2 run rudder_fd monitor).
 # Defaults shown; every value is checked at start-up (type, range, choices) and a bad one
-# stops the node with one line. Generated from rudder_fd/ros/params.py; a test keeps them equal.
+# stops the node with one line. Generated from rudder_fd/params.py; a test keeps them equal.
 #   rudder-fd monitor --params-file config/rudder_fd.yaml
 #   ros2 run rudder_fd monitor --ros-args --params-file config/rudder_fd.yaml
 rudder_fd_monitor:

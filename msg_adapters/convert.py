@@ -363,11 +363,17 @@ def imu_to_ahrs(msg: Any, *, frame: str = 'auto', time_origin_ns: int = 0,
                       w.x, sign * w.y, sign * w.z, a.x, sign * a.y, sign * a.z)
 
 
+def twist_frame_id(msg: Any) -> str:
+    """The frame a DVL message's twist is expressed in: ``child_frame_id`` of an Odometry
+    (REP-105: its twist is in the child frame), ``header.frame_id`` of a (covariance) TwistStamped."""
+    child = getattr(msg, 'child_frame_id', None)
+    return msg.header.frame_id if child is None else child
+
+
 def twist_to_dvl(msg: Any, *, frame: str = 'auto', time_origin_ns: int = 0,
                  t: float | None = None) -> DvlSample:
     """DVL sample of a TwistWithCovarianceStamped, TwistStamped or Odometry (twist.linear)."""
-    frame_ids = (msg.header.frame_id, getattr(msg, 'child_frame_id', ''))
-    ned = _is_ned(frame, *frame_ids)
+    ned = _is_ned(frame, twist_frame_id(msg))
     twist = msg.twist
     if hasattr(twist, 'twist'):
         twist = twist.twist

@@ -41,6 +41,7 @@ from msg_adapters.convert import (
     TWIST_COV_STAMPED,
     TYPESTORE,
     AdapterError,
+    NoOrientationError,
 )
 from rudder_fd.samples import (
     AhrsSample,
@@ -150,7 +151,8 @@ def _finish(decode: Callable[[bytes | memoryview], Sample | None],
     return decoder
 
 
-def _imu_decoder(origin: int) -> Decoder:
+def _imu_decoder(origin: int, frame: str, reference: Callable[[Any], Sample] | None,
+                 reject_no_orientation: bool) -> Decoder:
     layouts: list[tuple[bytes, int, int, int, Callable[..., tuple[float, ...]], bool, float]] = []
     head = _HEAD.unpack_from
 
@@ -161,7 +163,9 @@ def _imu_decoder(origin: int) -> Decoder:
                 kind, sec, nanosec = head(raw)
                 if kind != _LITTLE_ENDIAN:
                     return None
-                ox, oy, oz, ow, wx, wy, wz, ax, ay, az = unpack(raw, stop)
+                ox, oy, oz, ow, cov0, wx, wy, wz, ax, ay, az = unpack(raw, stop)
+                if reject_no_orientation and cov0 == -1.0:
+                    raise NoOrientationError('Imu orientation_covariance[0] is -1: no orientation estimate (REP-145)')
                 q = (ow, ox, oy, oz)
                 try:
                     roll, pitch, yaw = _euler_from_quat(q if ned else _enu_flu_to_ned_frd(q))
@@ -176,15 +180,17 @@ def _imu_decoder(origin: int) -> Decoder:
         cur = _prefix_cursor(frame_id)
         stop = cur.pos + 4
         cur.doubles(4)                  # orientation x, y, z, w
-        cur.doubles(9, keep=False)      # orientation_covariance
+        cur.doubles(1)                  # orientation_covariance[0] (-1: no orientation, REP-145)
+        cur.doubles(8, keep=False)      # the rest of it
         cur.doubles(3)                  # angular_velocity
         cur.doubles(9, keep=False)
         cur.doubles(3)                  # linear_acceleration
         cur.doubles(9, keep=False)
-        ned = convert._is_ned('auto', frame_id)
+        ned = convert._is_ned(frame, frame_id)
         _remember(layouts, raw, stop, cur, (ned, 1.0 if ned else -1.0))
 
-    return _finish(decode, learn, _reference(IMU, lambda m: convert.imu_to_ahrs(m, time_origin_ns=origin)))
+    return _finish(decode, learn, _reference(IMU, reference or (
+        lambda m: convert.imu_to_ahrs(m, frame=frame, time_origin_ns=origin))))
 
 
 def _remember(layouts: list[Any], raw: bytes | memoryview, stop: int, cur: _Cursor,
@@ -200,7 +206,7 @@ def _remember(layouts: list[Any], raw: bytes | memoryview, stop: int, cur: _Curs
     del layouts[_MAX_LAYOUTS:]
 
 
-def _twist_decoder(msgtype: str, origin: int) -> Decoder:
+def _twist_decoder(msgtype: str, origin: int, frame: str, reference: Callable[[Any], Sample] | None) -> Decoder:
     layouts: list[tuple[bytes, int, int, int, Callable[..., tuple[float, ...]], float]] = []
     head = _HEAD.unpack_from
 
@@ -228,10 +234,10 @@ def _twist_decoder(msgtype: str, origin: int) -> Decoder:
         cur.doubles(3, keep=False)              # angular
         if msgtype != TWIST_STAMPED:
             cur.doubles(36, keep=False)         # covariance
-        _remember(layouts, raw, stop, cur, (1.0 if convert._is_ned('auto', *frame_ids) else -1.0,))
+        _remember(layouts, raw, stop, cur, (1.0 if convert._is_ned(frame, convert.twist_frame_id(msg)) else -1.0,))
 
-    return _finish(decode, learn,
-                   _reference(msgtype, lambda m: convert.twist_to_dvl(m, time_origin_ns=origin)))
+    return _finish(decode, learn, _reference(msgtype, reference or (
+        lambda m: convert.twist_to_dvl(m, frame=frame, time_origin_ns=origin))))
 
 
 def _joint_state_decoder(field: str, joints: tuple[str, ...], make: Callable[[float, Any], Sample],
@@ -279,45 +285,59 @@ def _joint_state_decoder(field: str, joints: tuple[str, ...], make: Callable[[fl
     return _finish(decode, learn, _reference(JOINT_STATE, adapt))
 
 
-def decoder_for(msgtype: str, stream: str, time_origin_ns: int, fin_joints: tuple[str, ...] = FIN_JOINTS,
-                propeller_joint: str = PROPELLER_JOINT) -> Decoder | None:
-    """Fast raw-CDR -> sample decoder of ``stream`` messages of type ``msgtype``, or None.
+STREAM_KINDS: Final[dict[str, str]] = {
+    'ahrs': 'ahrs', 'dvl': 'dvl', 'thruster': 'propeller', 'rudder_command': 'command', 'rudder_current': 'current'}
+"""Older stream names (a rudder_fd bag's ``rudder_fd.topics``) -> input kinds."""
+
+
+def decoder_for(msgtype: str, kind: str, time_origin_ns: int, fin_joints: tuple[str, ...] = FIN_JOINTS,
+                propeller_joint: str = PROPELLER_JOINT, *, frame: str = 'auto',
+                reference: Callable[[Any], Sample] | None = None,
+                reject_no_orientation: bool = False) -> Decoder | None:
+    """Fast raw-CDR -> sample decoder of ``kind`` messages of type ``msgtype``, or None.
 
     Parameters
     ----------
     msgtype : ROS 2 type name, e.g. ``sensor_msgs/msg/Imu``
-    stream : ``ahrs`` | ``dvl`` | ``thruster`` | ``rudder_command`` | ``rudder_current``
-        (the stream names of :mod:`rudder_fd.bag.samples`)
+    kind : input kind ``ahrs`` | ``dvl`` | ``propeller`` | ``command`` | ``current`` (the
+        stream names of :data:`STREAM_KINDS` are accepted too)
     time_origin_ns : stamp of t = 0 (ns since the epoch)
-    fin_joints, propeller_joint : joint names, as for the JointState readers
+    fin_joints, propeller_joint, frame : as for the :mod:`convert` readers
+    reference : the reader of a deserialized message the decoder must agree with (default:
+        the :mod:`convert` reader); a layout is learnt only from a message it accepted, so
+        :class:`msg_adapters.validate.InputAdapter` passes its own, stricter reader
+    reject_no_orientation : an Imu whose ``orientation_covariance[0]`` is -1 raises
+        NoOrientationError (as the validating adapter does)
 
     Returns
     -------
     decoder : ``decoder(raw) -> sample`` for CDR bytes (with the encapsulation header),
-        giving exactly the sample of ``TYPESTORE.deserialize_cdr`` + the :mod:`convert`
-        reader with ``frame='auto'``; raises :class:`AdapterError` (one line) on bytes it
-        cannot decode or a message the reader rejects. None if there is no fast path for
-        this type and stream (use the typestore and the reader).
+        giving exactly the sample of ``TYPESTORE.deserialize_cdr`` + ``reference``; raises
+        :class:`AdapterError` (one line) on bytes it cannot decode or a message the reader
+        rejects. None if there is no fast path for this type and kind.
     """
+    kind = STREAM_KINDS.get(kind, kind)
     origin = int(time_origin_ns)
-    if stream == 'ahrs' and msgtype == IMU:
-        return _imu_decoder(origin)
-    if stream == 'dvl' and msgtype in (TWIST_COV_STAMPED, TWIST_STAMPED, ODOMETRY):
-        return _twist_decoder(msgtype, origin)
+    if kind == 'ahrs' and msgtype == IMU:
+        return _imu_decoder(origin, frame, reference, reject_no_orientation)
+    if kind == 'dvl' and msgtype in (TWIST_COV_STAMPED, TWIST_STAMPED, ODOMETRY):
+        return _twist_decoder(msgtype, origin, frame, reference)
     if msgtype != JOINT_STATE:
         return None
-    if stream == 'thruster':
+    if kind == 'propeller':
         joint = propeller_joint
         return _joint_state_decoder(
             'velocity', (joint,), lambda t, omega: PropellerSample(t, omega / _TWO_PI),
-            lambda m: convert.joint_state_to_propeller(m, joint=joint, time_origin_ns=origin), origin)
+            reference or (lambda m: convert.joint_state_to_propeller(m, joint=joint, time_origin_ns=origin)), origin)
     fins = tuple(fin_joints)
-    if len(fins) != 4 or stream not in ('rudder_command', 'rudder_current'):
+    if len(fins) != 4 or kind not in ('command', 'current'):
         return None                             # the reader's own errors apply
-    if stream == 'rudder_command':
+    if kind == 'command':
         return _joint_state_decoder(
             'position', fins, FinCommandSample,
-            lambda m: convert.joint_state_to_fin_command(m, fin_joints=fins, time_origin_ns=origin), origin)
+            reference or (lambda m: convert.joint_state_to_fin_command(m, fin_joints=fins, time_origin_ns=origin)),
+            origin)
     return _joint_state_decoder(
         'effort', fins, FinCurrentSample,
-        lambda m: convert.joint_state_to_fin_current(m, fin_joints=fins, time_origin_ns=origin), origin)
+        reference or (lambda m: convert.joint_state_to_fin_current(m, fin_joints=fins, time_origin_ns=origin)),
+        origin)

@@ -36,6 +36,7 @@ second, so a rudder_fd bag (t = 0 at a whole second) gives the same t as offline
 from __future__ import annotations
 
 import math
+import struct
 import threading
 from collections import Counter
 from collections.abc import Callable
@@ -86,6 +87,16 @@ _HUGE_QUATERNION: Final[float] = 2.0 ** 500
 """Sum of |quaternion components| above which it is scaled down before squaring (~3e150)."""
 _MAX_ERROR_CHARS: Final[int] = 300
 _isfinite: Final = math.isfinite
+_HEAD: Final = struct.Struct('<2s2xiI')
+"""CDR encapsulation kind, header.stamp.sec, header.stamp.nanosec."""
+_LITTLE_ENDIAN: Final[bytes] = b'\x00\x01'
+
+
+def _sample_finite(sample: Sample) -> bool:
+    """True if every number of ``sample`` is finite (a finite sum settles it; else field by field)."""
+    values = [v for f in sample.__slots__ for v in (getattr(sample, f) if isinstance(getattr(sample, f), tuple)
+                                                    else (getattr(sample, f),))]
+    return _isfinite(sum(values)) or all(_isfinite(v) for v in values)
 
 
 def _floor_second(stamp_ns: int) -> int:
@@ -313,6 +324,7 @@ class InputAdapter:
         self._signs = None if options.fin_signs == (1.0, 1.0, 1.0, 1.0) else options.fin_signs
         self._read: _Reader = self._reader(kind, msg_type)
         self._what = msg_type.rsplit('/', 1)[-1]
+        self._fast: Callable[[bytes | memoryview], Sample] | None = None
 
     def __repr__(self) -> str:
         return f'InputAdapter({self.kind!r}, {self.msg_type!r})'
@@ -338,9 +350,7 @@ class InputAdapter:
         try:
             sample, stamp, jumped = self._convert(msg, receive_ns)
         except Exception as exc:  # noqa: BLE001 -- by contract: count and drop, never raise
-            reason = getattr(exc, 'reason', 'malformed') if isinstance(exc, AdapterError) else 'malformed'
-            counters.dropped[reason if reason in DROP_REASONS else 'malformed'] += 1
-            self.last_error = f'{self.kind}: {_one_line(exc)}'
+            self._count_drop(exc)
             return None
         self._prev_ns = stamp
         if jumped:
@@ -365,17 +375,84 @@ class InputAdapter:
         if not fixed:
             origin = _floor_second(stamp_ns)
         sample = self._read(msg, (stamp_ns - origin) / 1e9)
-        prev = self._prev_ns
-        jumped = False
-        if prev is not None and stamp_ns < prev:
-            if prev - stamp_ns <= self._jump_ns:
-                raise _Drop('stamp_backwards',
-                            f'stamp {stamp_ns / 1e9:.9f} s is {(prev - stamp_ns) / 1e9:.9f} s older than '
-                            f'the previous {prev / 1e9:.9f} s (jump_back_s {self.options.jump_back_s:g})')
-            jumped = True
+        jumped = self._check_order(stamp_ns)
         if not fixed and base._fix(origin) != origin:    # another adapter fixed it meanwhile
             sample = self._read(msg, base.t_of(stamp_ns))
-        return sample, stamp_ns, jumped
+        return self._signed(sample), stamp_ns, jumped
+
+    def _check_order(self, stamp_ns: int) -> bool:
+        """Raise a 'stamp_backwards' drop for a small step back; True for a clock jump (a large one)."""
+        prev = self._prev_ns
+        if prev is None or stamp_ns >= prev:
+            return False
+        if prev - stamp_ns <= self._jump_ns:
+            raise _Drop('stamp_backwards',
+                        f'stamp {stamp_ns / 1e9:.9f} s is {(prev - stamp_ns) / 1e9:.9f} s older than '
+                        f'the previous {prev / 1e9:.9f} s (jump_back_s {self.options.jump_back_s:g})')
+        return True
+
+    # --- raw CDR (bags): the same checks and counts, with the fast decoders ----------------
+
+    def convert_raw(self, raw: bytes | memoryview, receive_ns: int) -> Sample | None:
+        """Sample of a message's CDR bytes (a bag's record), or None if dropped; never raises.
+
+        The same rules, counters and samples as :meth:`convert` of the deserialized message.
+        Messages of a layout seen before are unpacked by :mod:`msg_adapters.fast_decode`
+        (learnt from a message this adapter accepted), the rest deserialized first.
+        """
+        fast = self._fast
+        if fast is not None:
+            try:
+                kind, sec, nanosec = _HEAD.unpack_from(raw)
+            except struct.error:
+                kind = None
+            if kind == _LITTLE_ENDIAN and (sec or nanosec) and 0 <= nanosec < _NS_PER_S:
+                counters = self.counters
+                counters.received += 1
+                try:
+                    sample = fast(raw)
+                    if not _sample_finite(sample):
+                        raise _Drop('nonfinite', f'{self._what} has non-finite value(s)')
+                    stamp_ns = sec * _NS_PER_S + nanosec
+                    jumped = self._check_order(stamp_ns)
+                except Exception as exc:  # noqa: BLE001 -- by contract: count and drop, never raise
+                    self._count_drop(exc)
+                    return None
+                self._prev_ns = stamp_ns
+                if jumped:
+                    counters.time_jumps += 1
+                counters.accepted += 1
+                return self._signed(sample)
+        try:
+            msg = convert.TYPESTORE.deserialize_cdr(raw, self.msg_type)
+        except Exception as exc:  # noqa: BLE001 -- SerdeError and whatever garbage provokes
+            self.counters.received += 1
+            self._count_drop(_Drop('malformed', f'cannot decode {self.msg_type}: {_one_line(exc)}'))
+            return None
+        sample = self.convert(msg, receive_ns)
+        if sample is not None and fast is None and self._stamped:
+            self._fast = self._make_fast()
+        return sample
+
+    def _make_fast(self) -> Callable[[bytes | memoryview], Sample] | None:
+        from msg_adapters.fast_decode import decoder_for
+
+        origin = self.time_base.origin_ns
+        if origin is None:
+            return None
+        o = self.options
+
+        def reference(msg: Any) -> Sample:
+            stamp = msg.header.stamp
+            return self._read(msg, (stamp.sec * _NS_PER_S + stamp.nanosec - origin) / 1e9)
+
+        return decoder_for(self.msg_type, self.kind, origin, o.fin_joints, o.propeller_joint, frame=o.frame,
+                           reference=reference, reject_no_orientation=True)
+
+    def _count_drop(self, exc: BaseException) -> None:
+        reason = getattr(exc, 'reason', 'malformed') if isinstance(exc, AdapterError) else 'malformed'
+        self.counters.dropped[reason if reason in DROP_REASONS else 'malformed'] += 1
+        self.last_error = f'{self.kind}: {_one_line(exc)}'
 
     @staticmethod
     def _receive_stamp(receive_ns: int, why: str) -> int:
@@ -402,9 +479,9 @@ class InputAdapter:
             return self._read_joint_command
         return self._read_joint_current
 
-    def _signed(self, sample: FinCommandSample) -> FinCommandSample:
+    def _signed(self, sample: Sample) -> Sample:
         signs = self._signs
-        if signs is None:
+        if signs is None or not isinstance(sample, FinCommandSample):
             return sample
         a = sample.angles
         return FinCommandSample(sample.t, (a[0] * signs[0], a[1] * signs[1], a[2] * signs[2], a[3] * signs[3]))
@@ -436,7 +513,7 @@ class InputAdapter:
         self._unique_names(msg)
         s = convert.joint_state_to_fin_command(msg, fin_joints=self.options.fin_joints, t=t)
         _check_finite(s.angles, 'JointState position')
-        return self._signed(s)
+        return s
 
     def _read_joint_current(self, msg: Any, t: float) -> FinCurrentSample:
         self._unique_names(msg)
@@ -462,9 +539,86 @@ class InputAdapter:
     def _read_array_command(self, msg: Any, t: float) -> FinCommandSample:
         s = convert.array_to_fin_command(msg, t, self.options.fin_order)
         _check_finite(s.angles, 'Float64MultiArray data')
-        return self._signed(s)
+        return s
 
     def _read_array_current(self, msg: Any, t: float) -> FinCurrentSample:
         s = convert.array_to_fin_current(msg, t, self.options.fin_order)
         _check_finite(s.currents, 'Float64MultiArray data')
         return s
+
+
+INPUT_KINDS: Final[tuple[str, ...]] = tuple(INPUT_TYPES)
+"""The five monitor inputs, in :data:`rudder_fd.chain.synchronizer.INPUTS` order."""
+
+OPTIONAL_INPUTS: Final[frozenset[str]] = frozenset({'current'})
+"""Inputs a vehicle may lack: an empty topic means it has no such sensors."""
+
+
+def resolve_topic(name: str, namespace: str = '/', node_name: str = '') -> str:
+    """A topic name made absolute as rcl does: ``/x`` stays, ``x`` goes under ``namespace``,
+    ``~/x`` under ``namespace/node_name``."""
+    ns = '/' + namespace.strip('/') if namespace.strip('/') else ''
+    if name.startswith('/'):
+        return name
+    if name.startswith('~'):
+        rest = name[1:].lstrip('/')
+        return f'{ns}/{node_name}' + (f'/{rest}' if rest else '')
+    return f'{ns}/{name}'
+
+
+@dataclass(frozen=True)
+class InputOptions:
+    """Where the monitor's inputs come from and how they are read: one object for topics and bags.
+
+    The node subscribes with it and ``train`` / ``analyze`` / ``evaluate`` read bags with it
+    (both built from the node's parameters, :func:`rudder_fd.params.input_options`), so a bag
+    and the same data live give the same samples.
+
+    Attributes
+    ----------
+    topics : input kind -> topic; relative names resolve in the node's namespace
+        (:func:`resolve_topic`); ``''`` for ``current``: the vehicle has no fin current sensors
+    types : input kind -> message type, one of :data:`INPUT_TYPES`
+    adapter : frame convention, joint names, fin order and signs
+    """
+
+    topics: tuple[tuple[str, str], ...]
+    types: tuple[tuple[str, str], ...]
+    adapter: AdapterOptions = AdapterOptions()
+
+    def __post_init__(self) -> None:
+        topics, types = dict(self.topics), dict(self.types)
+        for name, mapping in (('topics', topics), ('types', types)):
+            unknown = sorted(set(mapping) - set(INPUT_KINDS))
+            if unknown:
+                raise AdapterError(f'InputOptions.{name}: unknown input(s) {", ".join(unknown)}; '
+                                   f'inputs are {", ".join(INPUT_KINDS)}')
+        for kind in INPUT_KINDS:
+            topic = topics.get(kind, '')
+            if not isinstance(topic, str) or (not topic and kind not in OPTIONAL_INPUTS):
+                raise AdapterError(f'InputOptions: input {kind!r} needs a topic, got {topic!r}')
+            msg_type = types.get(kind, INPUT_TYPES[kind][0])
+            if msg_type not in INPUT_TYPES[kind]:
+                raise AdapterError(f'InputOptions: input {kind!r} does not accept type {msg_type!r}; '
+                                   f'choices are {", ".join(INPUT_TYPES[kind])}')
+        object.__setattr__(self, 'topics', tuple((k, topics.get(k, '')) for k in INPUT_KINDS))
+        object.__setattr__(self, 'types', tuple((k, types.get(k, INPUT_TYPES[k][0])) for k in INPUT_KINDS))
+        if not isinstance(self.adapter, AdapterOptions):
+            raise AdapterError(f'InputOptions.adapter must be AdapterOptions, got {type(self.adapter).__name__}')
+
+    @property
+    def inputs(self) -> tuple[str, ...]:
+        """The inputs this vehicle has (every kind with a topic), in INPUT_KINDS order."""
+        return tuple(k for k, topic in self.topics if topic)
+
+    def topic(self, kind: str, namespace: str = '/', node_name: str = '') -> str:
+        """The absolute topic of ``kind`` in ``namespace`` ('' if the vehicle lacks that input)."""
+        topic = dict(self.topics)[kind]
+        return resolve_topic(topic, namespace, node_name) if topic else ''
+
+    def msg_type(self, kind: str) -> str:
+        return dict(self.types)[kind]
+
+    def adapters(self, time_base: TimeBase) -> dict[str, InputAdapter]:
+        """One validating adapter per input the vehicle has, sharing ``time_base``."""
+        return {kind: InputAdapter(kind, self.msg_type(kind), time_base, self.adapter) for kind in self.inputs}

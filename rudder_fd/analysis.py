@@ -11,12 +11,13 @@ from pathlib import Path
 from typing import Any
 
 from rudder_fd.bag.reader import open_bag
-from rudder_fd.bag.samples import BagSamples
-from rudder_fd.errors import ModelError
+from msg_adapters.validate import InputOptions
+from rudder_fd.bag.samples import BagSamples, default_inputs
+from rudder_fd.errors import ModelError, VehicleError
 from rudder_fd.chain.features import FEATURE_NAMES, TARGETS
 from rudder_fd.chain.monitor import Monitor, MonitorConfig
 from rudder_fd.report import REPORT_FORMAT, TickLog, channel_stats, write_figures, write_report
-from rudder_fd.sim.vehicle import Vehicle, load_vehicle
+from rudder_fd.vehicle import DetectionVehicle, vehicle_from_dict
 
 DEFAULT_MODEL_NAME = 'sailfish210.pt'
 
@@ -43,8 +44,11 @@ def default_model_path() -> Path:
     return next((c for c in candidates if c.is_file()), candidates[-1])
 
 
-def load_monitor_model(path: Path | None, rate_hz: float = 10.0, vehicle: Vehicle | None = None):
-    """Load a model (default: the shipped one), checking it fits this monitor; return (model, vehicle)."""
+def load_monitor_model(path: Path | None, rate_hz: float = 10.0):
+    """Load a model (default: the shipped one), checking it fits this monitor; return (model, vehicle).
+
+    The vehicle is the detection vehicle record stored in the model at training.
+    """
     from rudder_fd.chain.predictor import load_model
 
     path = default_model_path() if path is None else Path(path)
@@ -52,15 +56,23 @@ def load_monitor_model(path: Path | None, rate_hz: float = 10.0, vehicle: Vehicl
         raise ModelError(f"model {str(path)!r} does not exist (train one with 'rudder-fd train')")
     model = load_model(path, expect={'rate_hz': rate_hz, 'feature_names': list(FEATURE_NAMES),
                                      'target_names': list(TARGETS)})
-    for key in ('threshold', 'current_model', 'vehicle'):
+    for key in ('threshold', 'cusum', 'allocation', 'vehicle'):
         if key not in model.metadata:
-            raise ModelError(f"model {str(path)!r}: metadata has no {key!r}; it was not made by 'rudder-fd train'")
-    if vehicle is None:
-        vehicle = load_vehicle(model.metadata['vehicle'])
-    elif vehicle.name != model.metadata['vehicle']:
-        raise ModelError(f"model {str(path)!r}: trained for vehicle {model.metadata['vehicle']!r}, "
-                         f'not {vehicle.name!r}')
-    return model, vehicle
+            raise ModelError(f"model {str(path)!r}: metadata has no {key!r}; it was not made by this "
+                             "rudder_fd's 'rudder-fd train' (retrain it)")
+    return model, model_vehicle(model.metadata, path)
+
+
+def model_vehicle(metadata: dict[str, Any], path: Path | str) -> DetectionVehicle:
+    """The detection vehicle record a model stores; ModelError when it is missing or broken."""
+    data = metadata.get('vehicle')
+    if not isinstance(data, dict):
+        raise ModelError(f"model {str(path)!r}: its metadata names the vehicle {data!r} but not its record; "
+                         "it was made by an older rudder_fd (retrain it with 'rudder-fd train --vehicle FILE')")
+    try:
+        return vehicle_from_dict(data, f'{Path(path).name} (stored vehicle)')
+    except VehicleError as exc:
+        raise ModelError(f'model {str(path)!r}: {exc}') from None
 
 
 @dataclass(frozen=True)
@@ -72,22 +84,36 @@ class AnalysisResult:
 
 
 def analyze_bag(bag_path: Path, model_path: Path | None = None, *, config: MonitorConfig | None = None,
-                out_dir: Path | None = None, figures: bool = True, vehicle: Vehicle | None = None,
-                model: Any = None) -> AnalysisResult:
-    """Run the monitor over ``bag_path``; write report.json (and figures) into ``out_dir`` if given."""
-    config = config if config is not None else MonitorConfig()
+                out_dir: Path | None = None, figures: bool = True, model: Any = None,
+                options: InputOptions | None = None, namespace: str = '/') -> AnalysisResult:
+    """Run the monitor over ``bag_path``; write report.json (and figures) into ``out_dir`` if given.
+
+    ``options`` / ``namespace``: the inputs as the node reads them (default: its default
+    parameters); ``config`` defaults to the monitor settings of those parameters.
+    """
+    options = options if options is not None else default_inputs()
+    config = config if config is not None else MonitorConfig(inputs=options.inputs)
+    if set(config.inputs) != set(options.inputs):
+        raise ValueError('analyze_bag: config.inputs and the input options disagree')
     if model is None:
-        model, vehicle = load_monitor_model(model_path, config.rate_hz, vehicle)
+        model, vehicle = load_monitor_model(model_path, config.rate_hz)
+    else:
+        vehicle = model_vehicle(model.metadata, getattr(model, 'path', ''))
     log = TickLog()
     monitor = Monitor(model, vehicle, config, on_tick=log.append)
+    trained_inputs = model.metadata.get('inputs', list(config.inputs))
+    if 'current' in config.inputs and 'current' not in trained_inputs:
+        raise ModelError(f"model {Path(getattr(model, 'path', model_path or '')).name!r} was trained without fin "
+                         'currents; set current_topic: "" in the parameter file')
     with open_bag(bag_path) as bag:
-        samples = BagSamples(bag)
+        samples = BagSamples(bag, options, namespace)
         step = monitor.step
         for sample in samples:
             step(sample)
         truth = bag.truth()
         duration = bag.duration_s
         dropped = dict(samples.dropped)
+        dropped_by_reason = samples.dropped_by_reason()
     arrays = log.arrays()
     faults = (truth or {}).get('faults') or []
     onsets = sorted(f['onset_s'] for f in faults if 'onset_s' in f)
@@ -110,7 +136,10 @@ def analyze_bag(bag_path: Path, model_path: Path | None = None, *, config: Monit
                   'stale': list(final.stale)},
         'stale_ticks': int((arrays['status'] == 'STALE').sum()) if arrays['t'].size else 0,
         'warmup_ticks': int((arrays['status'] == 'WARMUP').sum()) if arrays['t'].size else 0,
+        'inputs': list(config.inputs),
+        'checks_off': list(monitor.checks_off),
         'dropped_messages': dropped,
+        'dropped_by_reason': dropped_by_reason,
         'rejected_nonfinite': dict(counters.rejected_nonfinite),
         'truth': faults if truth is not None else None,
     }

@@ -11,7 +11,17 @@ class ScenarioError(RudderFdError, ValueError):
 
 
 class VehicleError(RudderFdError, ValueError):
-    """A vehicle file is missing, malformed or out of range; the message names the field."""
+    """A vehicle file is missing, malformed or out of range; the message names the field.
+
+    ``errors`` holds one line per problem found (``key: why``), for ``rudder-fd vehicle check``.
+    """
+
+    def __init__(self, message: str, errors: tuple[str, ...] = ()) -> None:
+        super().__init__(message)
+        self.errors = tuple(errors) or (message,)
+
+    def __reduce__(self):  # keep ``errors`` across processes (evaluation workers)
+        return (type(self), (str(self), self.errors))
 
 
 class BagError(RudderFdError):

@@ -10,8 +10,13 @@
 3. the threshold is calibrated on the held-out tail of every segment (the predictor's
    validation data): residuals of all four channels through the monitor's own residual
    engine, 1.96 sigma (Eq. 13), Lilliefors check (Algorithm 1);
-4. the fin-current load model is fitted on all healthy ticks;
-5. model file (TorchScript) and metadata JSON are written.
+4. the CUSUM alarm levels are set on the same held-out residuals divided by the very
+   threshold the monitor will use (model band plus sensor term);
+5. what the chain must not take from any simulator is fitted on all healthy ticks: the
+   autopilot's allocation (:mod:`rudder_fd.chain.allocation`) and, with fin current sensors,
+   the current load model;
+6. model file (TorchScript) and metadata JSON are written; the metadata holds the whole
+   detection vehicle record, so a model is self-contained.
 """
 from __future__ import annotations
 
@@ -27,15 +32,18 @@ import numpy as np
 
 from rudder_fd import __version__
 from rudder_fd.bag.reader import open_bag
-from rudder_fd.bag.samples import BagSamples
-from rudder_fd.chain.detectors import fit_current_model
-from rudder_fd.errors import BagError, RudderFdError
+from msg_adapters.validate import InputOptions
+from rudder_fd.bag.samples import BagSamples, default_inputs
+from rudder_fd.chain.allocation import fit_allocation, roll_actuated_in_data
+from rudder_fd.chain.detectors import CusumDetector, fit_current_model
 from rudder_fd.chain.features import FEATURE_NAMES, TARGETS, FeatureFrontEnd
-from rudder_fd.chain.monitor import CHANNELS, MonitorConfig, ResidualEngine
+from rudder_fd.chain.monitor import CHANNELS, MonitorConfig
+from rudder_fd.chain.residuals import ResidualEngine
+from rudder_fd.chain.synchronizer import INPUTS, Synchronizer
+from rudder_fd.chain.threshold import ThresholdCalibration, calibrate
+from rudder_fd.errors import BagError, RudderFdError
 from rudder_fd.samples import Sample
-from rudder_fd.sim.vehicle import Vehicle
-from rudder_fd.chain.synchronizer import Synchronizer
-from rudder_fd.chain.threshold import calibrate
+from rudder_fd.vehicle import DetectionVehicle
 
 class Method(str, Enum):
     """Predictor kinds of Table 5."""
@@ -70,14 +78,15 @@ class Segment:
                          ('t', 'x', 'kappa', 'y', 'r', 'speed', 'commands', 'currents')))
 
 
-def extract_segments(samples: Iterable[Sample], vehicle: Vehicle, *, rate_hz: float = 10.0,
-                     denoise: bool = True, min_ticks: int = 50) -> list[Segment]:
+def extract_segments(samples: Iterable[Sample], vehicle: DetectionVehicle, *, rate_hz: float = 10.0,
+                     denoise: bool = True, min_ticks: int = 50,
+                     inputs: Sequence[str] = INPUTS) -> list[Segment]:
     """Run samples through the synchronizer and front end; cut at resets and stale inputs.
 
     Warm-up ticks after every cut are left out, and so are segments shorter than
     ``min_ticks``.
     """
-    sync = Synchronizer(rate_hz)
+    sync = Synchronizer(rate_hz, inputs=inputs)
     front = FeatureFrontEnd(rate_hz, vehicle.sensors, denoise=denoise)
     segments: list[Segment] = []
     rows: list[Any] = []
@@ -105,12 +114,15 @@ def extract_segments(samples: Iterable[Sample], vehicle: Vehicle, *, rate_hz: fl
     return segments
 
 
-def bag_segments(paths: Sequence[Path], vehicle: Vehicle, *, rate_hz: float, denoise: bool) -> list[Segment]:
-    """Segments of every bag in ``paths`` (each bag starts a new segment)."""
+def bag_segments(paths: Sequence[Path], vehicle: DetectionVehicle, *, rate_hz: float, denoise: bool,
+                 options: InputOptions | None = None, namespace: str = '/') -> list[Segment]:
+    """Segments of every bag in ``paths`` (each bag starts a new segment), read as the node reads topics."""
+    options = options if options is not None else default_inputs()
     out: list[Segment] = []
     for path in paths:
         with open_bag(path) as bag:
-            out.extend(extract_segments(BagSamples(bag), vehicle, rate_hz=rate_hz, denoise=denoise))
+            out.extend(extract_segments(BagSamples(bag, options, namespace), vehicle, rate_hz=rate_hz,
+                                        denoise=denoise, inputs=options.inputs))
     return out
 
 
@@ -129,20 +141,22 @@ class TrainSummary:
     warnings: tuple[str, ...]
 
 
-def _residuals(model: Any, calibration_segments: Sequence[Segment], rate_hz: float, window: int,
-               kappa_out: np.ndarray) -> list[np.ndarray]:
-    """Per segment, (N_i, 4) residuals of the monitor's residual engine (after its warm-up)."""
+def _residuals(model: Any, calibration: ThresholdCalibration | None, segments: Sequence[Segment],
+               rate_hz: float, window: int, kappa_out: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Per segment, (N_i, 4) residuals and thresholds of the monitor's residual engine (after its warm-up)."""
     out = []
-    for seg in calibration_segments:
-        engine = ResidualEngine(model, None, rate_hz, window, MonitorConfig().yaw_rate_window_s, 1e9,
+    period = MonitorConfig().sensitivity_period_s if calibration is not None else 1e9
+    for seg in segments:
+        engine = ResidualEngine(model, calibration, rate_hz, window, MonitorConfig().yaw_rate_window_s, period,
                                 kappa_out)
-        rows = []
+        res, thr = [], []
         for i in range(len(seg)):
-            _, _, res, _ = engine.push(_TickView(seg, i))
+            _, _, r, th = engine.push(_TickView(seg, i))
             if engine.ready:
-                rows.append(res)
-        if rows:
-            out.append(np.array(rows))
+                res.append(r)
+                thr.append(th)
+        if res:
+            out.append((np.array(res), np.array(thr)))
     return out
 
 
@@ -150,21 +164,21 @@ CUSUM_MARGIN = 1.5
 """The CUSUM alarm level is this many times the largest statistic seen on held-out healthy data."""
 
 
-def calibrate_cusum(residuals: Sequence[np.ndarray], band: np.ndarray, *, drift: float = 0.5,
-                    z_clip: float = 8.0, floor: float = 8.0) -> dict[str, Any]:
-    """Alarm level h of the CUSUM, per channel, from held-out healthy residuals.
+def calibrate_cusum(z_segments: Sequence[np.ndarray], *, drift: float = 0.5, z_clip: float = 8.0,
+                    floor: float = 8.0) -> dict[str, Any]:
+    """Alarm level h of the CUSUM, per channel, from held-out healthy ``residual / threshold``.
 
-    Runs the detector without an alarm level over ``residual / band`` of every segment and
-    sets ``h_c = max(floor, CUSUM_MARGIN * largest statistic of channel c)``: the healthy data
-    seen in training then never alarms, with margin for what it did not show. Per channel,
-    because the channels differ: pitch during depth changes is predicted far worse than roll.
+    ``z_segments`` are the normalized residuals exactly as the monitor forms them (the
+    threshold with its sensor term). The detector runs without an alarm level over every
+    segment and ``h_c = max(floor, CUSUM_MARGIN * largest statistic of channel c)``: the
+    healthy data seen in training then never alarms, with margin for what it did not show.
+    Per channel, because the channels differ: pitch during depth changes is predicted far
+    worse than roll.
     """
-    from rudder_fd.chain.detectors import CusumDetector
-
     peak = np.zeros(4)
-    for seg in residuals:
+    for seg in z_segments:
         det = CusumDetector(channels=4, drift=drift, h=1e12, z_clip=z_clip)   # never alarms or caps
-        for row in seg / band:
+        for row in seg:
             det.update(row)
             peak = np.maximum(peak, np.maximum(det.g_pos, det.g_neg))
     h = np.maximum(floor, CUSUM_MARGIN * peak)
@@ -184,9 +198,10 @@ class _TickView:
         self.flow = np.zeros(4)
 
 
-def train_model(bags: Sequence[Path], out: Path, vehicle: Vehicle, *, method: Method = Method.SVD_LSTM,
+def train_model(bags: Sequence[Path], out: Path, vehicle: DetectionVehicle, *, method: Method = Method.SVD_LSTM,
                 epochs: int = 500, seed: int = 0, rate_hz: float = 10.0, window: int = 20,
-                val_fraction: float = 0.2, progress: bool | Callable[..., None] = True) -> TrainSummary:
+                val_fraction: float = 0.2, progress: bool | Callable[..., None] = True,
+                options: InputOptions | None = None, namespace: str = '/') -> TrainSummary:
     """Fit, calibrate and save a model from healthy bags; see the module docstring."""
     import time
 
@@ -196,7 +211,10 @@ def train_model(bags: Sequence[Path], out: Path, vehicle: Vehicle, *, method: Me
     start = time.perf_counter()
     if not bags:
         raise BagError('no --bag given: training needs at least one healthy bag')
-    segments = bag_segments(bags, vehicle, rate_hz=rate_hz, denoise=method.denoise)
+    options = options if options is not None else default_inputs()
+    inputs = options.inputs
+    segments = bag_segments(bags, vehicle, rate_hz=rate_hz, denoise=method.denoise, options=options,
+                            namespace=namespace)
     if not segments:
         raise BagError('the bags hold no usable stretch of data (all inputs present, none stale)')
     pairs = [(s.x, s.y) for s in segments]
@@ -210,8 +228,20 @@ def train_model(bags: Sequence[Path], out: Path, vehicle: Vehicle, *, method: Me
         warnings = trained.warnings
     cut = [int(math.floor(len(s) * (1.0 - val_fraction))) for s in segments]
     calib_segments = [s.tail(c) for s, c in zip(segments, cut) if len(s) - c > window + 30]
+    all_commands = np.concatenate([s.commands for s in segments])
+    try:
+        allocation = fit_allocation(all_commands, vehicle.fins.moment_directions(), controls_roll=vehicle.controls_roll)
+    except ValueError as exc:
+        raise RudderFdError(f'cannot fit the autopilot allocation: {exc}') from None
+    if roll_actuated_in_data(allocation) != vehicle.controls_roll:
+        rms = [math.degrees(v) for v in allocation.demand_rms]
+        warnings = warnings + (
+            f'the vehicle file says autopilot.controls_roll: {str(vehicle.controls_roll).lower()}, but the healthy '
+            f'commands {"barely move" if vehicle.controls_roll else "move"} the fins differentially (roll demand '
+            f'RMS {rms[0]:.2f} deg against {max(rms):.2f} deg on the busiest axis); check the vehicle file',)
     meta: dict[str, Any] = {
-        'method': method.value, 'vehicle': vehicle.name, 'rate_hz': rate_hz, 'window': window,
+        'method': method.value, 'vehicle': vehicle.to_dict(), 'rate_hz': rate_hz, 'window': window,
+        'inputs': list(inputs),
         'denoise': method.denoise, 'svd': {'window': 12, 'rank': 6, 'span': 36},
         'target_names': list(TARGETS), 'channels': list(CHANNELS),
         'provenance': {'rudder_fd': __version__, 'bags': [_bag_id(p) for p in bags],
@@ -222,18 +252,23 @@ def train_model(bags: Sequence[Path], out: Path, vehicle: Vehicle, *, method: Me
     save_model(out, trained, meta)
     model = load_model(out)
     front = FeatureFrontEnd(rate_hz, vehicle.sensors, denoise=method.denoise)
-    per_segment = _residuals(model, calib_segments, rate_hz, window, front.kappa_out)
-    res = np.concatenate(per_segment) if per_segment else np.zeros((0, 4))
+    first = _residuals(model, None, calib_segments, rate_hz, window, front.kappa_out)
+    res = np.concatenate([r for r, _ in first]) if first else np.zeros((0, 4))
     if res.shape[0] < 100:
         raise RudderFdError(f'only {res.shape[0]} held-out ticks to calibrate the threshold; '
                             'give longer healthy bags')
     calib: ThresholdCalibration = calibrate(res)
-    all_currents = np.concatenate([s.currents for s in segments])
-    current_model = fit_current_model(all_currents, np.concatenate([s.commands for s in segments]),
-                                      np.concatenate([s.speed for s in segments]), rate_hz=rate_hz)
+    second = _residuals(model, calib, calib_segments, rate_hz, window, front.kappa_out)
     meta['threshold'] = calib.to_dict()
-    meta['cusum'] = calibrate_cusum(per_segment, 1.96 * np.asarray(calib.sigma) + front.kappa_out)
-    meta['current_model'] = current_model.to_dict()
+    meta['cusum'] = calibrate_cusum([(r - np.asarray(calib.mean)) / th for r, th in second])
+    meta['allocation'] = allocation.to_dict()
+    all_currents = np.concatenate([s.currents for s in segments])
+    if 'current' in inputs and np.isfinite(all_currents).any():
+        current_model = fit_current_model(all_currents, all_commands,
+                                          np.concatenate([s.speed for s in segments]), rate_hz=rate_hz)
+        meta['current_model'] = current_model.to_dict()
+    else:
+        meta['current_model'] = None
     metrics = {name: {'mae': float(np.mean(np.abs(res[:, i]))),
                       'rmse': float(np.sqrt(np.mean(res[:, i] ** 2)))} for i, name in enumerate(CHANNELS)}
     meta['validation'] = metrics

@@ -11,7 +11,7 @@ from rudder_fd.chain.diagnosis import ACTION, FaultEvent, FaultLevel
 from rudder_fd.chain.monitor import Diagnosis, Status
 from rudder_fd.ros import status as st
 from rudder_fd.ros.echo import format_report
-from rudder_fd.ros.params import SPECS, ParamError, defaults, load_params_file, settings_from, yaml_text
+from rudder_fd.params import SPECS, ParamError, defaults, load_params_file, settings_from, yaml_text
 
 REPO = Path(__file__).resolve().parent.parent
 NAN4 = (math.nan,) * 4

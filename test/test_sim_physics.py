@@ -76,7 +76,7 @@ def test_allocation_reproduces_the_demanded_moments_for_cross_and_x():
     for layout in ('cross', 'x'):
         data = {'name': 'v', **{k: _as_dict(getattr(base, k)) for k in
                                 ('hull', 'added_mass', 'damping', 'fins', 'propeller',
-                                 'servo_current', 'sensors', 'autopilot')}}
+                                 'servo', 'sensors', 'autopilot')}}
         data['fins']['layout'] = layout
         v = vehicle_from_dict(data, 'test')
         b = fin_effect_matrix(v)
@@ -202,7 +202,7 @@ def test_x_layout_vehicle_flies_and_each_fin_acts_on_pitch_and_yaw():
     base = load_vehicle('sailfish210')
     data = {'name': 'sailfish_x', **{k: _as_dict(getattr(base, k)) for k in
                                      ('hull', 'added_mass', 'damping', 'fins', 'propeller',
-                                      'servo_current', 'sensors', 'autopilot')}}
+                                      'servo', 'sensors', 'autopilot')}}
     data['fins']['layout'] = 'x'
     v = vehicle_from_dict(data, 'x.yaml')
     for row in fault_moment_table(v):

@@ -16,7 +16,7 @@ def test_presets_load_with_their_cited_numbers():
     s = load_vehicle('sailfish210')
     assert (s.hull.length_m, s.hull.mass_kg, s.hull.rho_kgm3) == (2.85, 70.0, 1024.0)      # Table 2
     assert (s.fins.area_m2, s.propeller.diameter_m, s.propeller.n_max_rps) == (0.01675, 0.21, 50.0)
-    assert s.fins.max_deg == 40.0 and s.servo_current.stall_a == 2.5                   # Eq. 8, 3.5.1
+    assert s.fins.max_deg == 40.0 and s.servo.stall_current_a == 2.5                   # Eq. 8, 3.5.1
     r = load_vehicle('remus100')
     assert (r.hull.mass_kg, r.hull.buoyancy_n, r.hull.inertia_kgm2) == (30.48, 306.0, (0.177, 3.45, 3.45))
     # one fin pair reproduces Prestero's lumped fin lift Y_uudr = 9.64 kg/m and M_uuds = -6.15 kg

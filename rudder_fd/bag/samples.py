@@ -1,36 +1,35 @@
-"""A bag's five monitor inputs as plain samples, in log-time order (what train / analyze read)."""
+"""A bag's monitor inputs as plain samples, in log-time order (what train / analyze read).
+
+Read exactly as the node reads the live topics: the same :class:`~msg_adapters.validate.InputOptions`
+(topics, types, joints, fin order and signs, frame; from the node's parameter file) and one
+validating :class:`~msg_adapters.validate.InputAdapter` per input sharing one time base, so
+a bad message is dropped and counted here by the same rule as live.
+"""
 from __future__ import annotations
 
 from collections import Counter
-from collections.abc import Callable, Iterator, Mapping
-from typing import Any
+from collections.abc import Iterator
 
-from rosbags.typesys.store import SerdeError
-
-import msg_adapters as ma
-from msg_adapters.fast_decode import decoder_for
+from msg_adapters.validate import InputAdapter, InputOptions, TimeBase
 from rudder_fd.bag.reader import Bag
 from rudder_fd.errors import BagError
 from rudder_fd.samples import Sample
 
-INPUT_STREAMS: dict[str, str] = {
-    'ahrs': 'the AHRS (sensor_msgs/Imu)',
-    'dvl': 'the DVL (geometry_msgs/TwistWithCovarianceStamped, TwistStamped or nav_msgs/Odometry)',
-    'thruster': 'the propeller speed (sensor_msgs/JointState)',
-    'rudder_command': 'the fin commands (sensor_msgs/JointState)',
-    'rudder_current': 'the fin currents (sensor_msgs/JointState)',
+INPUT_NAMES: dict[str, str] = {
+    'ahrs': 'the AHRS',
+    'dvl': 'the DVL',
+    'propeller': 'the propeller speed',
+    'command': 'the fin commands',
+    'current': 'the fin currents',
 }
-"""Stream name -> what it carries, for error messages."""
+"""Input kind -> what it carries, for error messages."""
 
 
-def _converters(origin: int) -> dict[str, Callable[[Any], Sample]]:
-    return {
-        'ahrs': lambda m: ma.imu_to_ahrs(m, time_origin_ns=origin),
-        'dvl': lambda m: ma.twist_to_dvl(m, time_origin_ns=origin),
-        'thruster': lambda m: ma.joint_state_to_propeller(m, time_origin_ns=origin),
-        'rudder_command': lambda m: ma.joint_state_to_fin_command(m, time_origin_ns=origin),
-        'rudder_current': lambda m: ma.joint_state_to_fin_current(m, time_origin_ns=origin),
-    }
+def default_inputs() -> InputOptions:
+    """The node's default inputs (``config/rudder_fd.yaml``)."""
+    from rudder_fd.params import input_options, settings_from
+
+    return input_options(settings_from({}))
 
 
 class BagSamples:
@@ -39,55 +38,59 @@ class BagSamples:
     Parameters
     ----------
     bag : an open bag
-    topics : stream name -> topic, overriding what the bag recorded (default: the bag's
-        ``stream_topics``, i.e. the simulator's names)
+    options : inputs as the node reads them (default: the node's default parameters)
+    namespace : the node's namespace, for relative topic names (default: ``/``)
+
+    Attributes
+    ----------
+    topics : input kind -> the bag topic read
+    adapters : input kind -> its adapter (counters of received / dropped messages by reason)
 
     Raises
     ------
     BagError
-        a required input topic is not in the bag (the message says which).
+        an input topic is not in the bag, has no messages, or holds another message type
+        (the message names the topic, the type found and the types expected).
     """
 
-    def __init__(self, bag: Bag, topics: Mapping[str, str] | None = None) -> None:
+    def __init__(self, bag: Bag, options: InputOptions | None = None, namespace: str = '/') -> None:
         self.bag = bag
-        names = {**bag.stream_topics, **(topics or {})}
-        self.topics = {stream: names[stream] for stream in INPUT_STREAMS}
-        for stream, topic in self.topics.items():
-            if topic not in bag.topics or bag.topics[topic].count == 0:
-                present = ', '.join(t for t, info in bag.topics.items() if info.count) or 'none'
-                raise BagError(f'bag {bag.path} has no messages on {topic} ({INPUT_STREAMS[stream]}); '
-                               f'topics with messages: {present}')
-        self.dropped: Counter[str] = Counter()
+        self.options = options = options if options is not None else default_inputs()
+        self.topics = {kind: options.topic(kind, namespace) for kind in options.inputs}
+        for kind, topic in self.topics.items():
+            info = bag.topics.get(topic)
+            if info is None or info.count == 0:
+                present = ', '.join(t for t, i in bag.topics.items() if i.count) or 'none'
+                raise BagError(f'bag {bag.path} has no messages on {topic} ({INPUT_NAMES[kind]}, '
+                               f'{kind}_topic); topics with messages: {present}')
+            wanted = options.msg_type(kind)
+            if info.msgtype != wanted:
+                from msg_adapters.validate import INPUT_TYPES
+
+                also = [t for t in INPUT_TYPES[kind] if t != wanted]
+                hint = (f' (set {kind}_type: {info.msgtype} in the parameter file)' if info.msgtype in also else '')
+                raise BagError(f'bag {bag.path}: {topic} ({INPUT_NAMES[kind]}) holds {info.msgtype}, but '
+                               f'{kind}_type is {wanted}; {kind} accepts {", ".join(INPUT_TYPES[kind])}{hint}')
+        self.time_base = TimeBase()
+        self.adapters: dict[str, InputAdapter] = options.adapters(self.time_base)
+
+    @property
+    def dropped(self) -> Counter[str]:
+        """Messages dropped per input kind (all reasons)."""
+        return Counter({kind: sum(a.counters.dropped.values()) for kind, a in self.adapters.items()
+                        if sum(a.counters.dropped.values())})
+
+    def dropped_by_reason(self) -> dict[str, dict[str, int]]:
+        """Per input kind, the dropped messages by reason."""
+        return {kind: dict(a.counters.dropped) for kind, a in self.adapters.items() if a.counters.dropped}
 
     def __iter__(self) -> Iterator[Sample]:
-        origin = self.bag.time_origin_ns
-        convert = _converters(origin)
-        by_topic = {topic: (stream, convert[stream]) for stream, topic in self.topics.items()}
-        # per connection id: (stream, reference converter, fast decoder or None)
-        routes: dict[int, tuple[str, Callable[[Any], Sample], Callable[[Any], Sample] | None]] = {}
-        deserialize = ma.TYPESTORE.deserialize_cdr
-        dropped = self.dropped
-        for conn, _, raw in self.bag.raw_messages(list(by_topic)):
-            route = routes.get(conn.id)
-            if route is None:
-                stream, fn = by_topic[conn.topic]
-                route = routes[conn.id] = (stream, fn, decoder_for(conn.msgtype, stream, origin))
-            stream, fn, fast = route
-            if fast is not None:
-                try:
-                    sample = fast(raw)
-                except ma.AdapterError:
-                    pass                        # redo it the reference way: same outcome as before
-                else:
-                    yield sample
-                    continue
-            try:
-                msg = deserialize(raw, conn.msgtype)
-            except SerdeError as exc:
-                raise BagError(f'bag {self.bag.path}: {" ".join(str(exc).split())}') from exc
-            try:
-                sample = fn(msg)
-            except (ma.AdapterError, AttributeError, TypeError, ValueError):
-                dropped[stream] += 1
-                continue
-            yield sample
+        by_topic = {topic: self.adapters[kind] for kind, topic in self.topics.items()}
+        routes: dict[int, InputAdapter] = {}
+        for conn, t_ns, raw in self.bag.raw_messages(list(by_topic)):
+            adapter = routes.get(conn.id)
+            if adapter is None:
+                adapter = routes[conn.id] = by_topic[conn.topic]
+            sample = adapter.convert_raw(raw, t_ns)
+            if sample is not None:
+                yield sample

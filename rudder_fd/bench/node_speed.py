@@ -63,7 +63,7 @@ from typing import IO, Any, Final
 import numpy as np
 
 from rudder_fd.errors import RudderFdError
-from rudder_fd.ros.params import NODE_NAME, defaults
+from rudder_fd.params import NODE_NAME, defaults
 from rudder_fd.chain.synchronizer import INPUTS
 
 CACHE: Final[Path] = Path('build/bench')

@@ -21,7 +21,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from rudder_fd.chain.diagnosis import FaultType
+from rudder_fd.faults import FaultType
 from rudder_fd.errors import ModelError
 from rudder_fd.fins import FINS
 

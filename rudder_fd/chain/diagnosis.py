@@ -1,4 +1,4 @@
-"""Fault types, fault levels and recovery actions (the paper's Table 1), and the diagnosis latch.
+"""Fault events and the diagnosis latch; types, levels and actions come from :mod:`rudder_fd.faults`.
 
 Table 1 of the paper:
 
@@ -22,47 +22,10 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
-from enum import Enum
-from typing import Any, Final
+from typing import Any
 
+from rudder_fd.faults import ACTION, LEVEL_OF, SEVERITY, FaultLevel, FaultType
 from rudder_fd.fins import Direction, check_fin, sign_of
-
-
-class FaultType(str, Enum):
-    """What is wrong with a fin (Table 1, second column)."""
-
-    DEFLECTION = 'deflection'
-    BLADE_OFF = 'blade_off'
-    JAM = 'jam'
-
-
-class FaultLevel(str, Enum):
-    """Fault state of Table 1, first column."""
-
-    NORMAL = 'Normal'
-    SMALL = 'Small'
-    MIDDLE = 'Middle'
-    LARGE = 'Large'
-
-
-LEVEL_OF: Final[dict[FaultType, FaultLevel]] = {
-    FaultType.DEFLECTION: FaultLevel.SMALL,
-    FaultType.BLADE_OFF: FaultLevel.MIDDLE,
-    FaultType.JAM: FaultLevel.LARGE,
-}
-"""Level of each fault type (Table 1)."""
-
-ACTION: Final[dict[FaultLevel, str]] = {
-    FaultLevel.NORMAL: 'continue to work',
-    FaultLevel.SMALL: 'continue to work and wait for the emergent cooperation',
-    FaultLevel.MIDDLE: 'continue to work and let the AUV surface using the thrusters',
-    FaultLevel.LARGE: 'turn off the power supply and let the AUV surface using its own buoyancy',
-}
-"""Recovery operation of each level (Table 1, third column)."""
-
-SEVERITY: Final[dict[FaultLevel, int]] = {
-    FaultLevel.NORMAL: 0, FaultLevel.SMALL: 1, FaultLevel.MIDDLE: 2, FaultLevel.LARGE: 3}
-"""Order of the levels: jam (Large) > blade off (Middle) > deflection (Small) > Normal."""
 
 
 @dataclass(frozen=True, slots=True)

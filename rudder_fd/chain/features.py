@@ -30,7 +30,7 @@ import numpy as np
 
 from rudder_fd.chain.denoise import CausalDenoiser
 from rudder_fd.fins import FINS
-from rudder_fd.sim.vehicle import G, Sensors
+from rudder_fd.vehicle import G, SensorAccuracy
 from rudder_fd.chain.synchronizer import Frame
 
 RAW_CHANNELS: Final[tuple[str, ...]] = (
@@ -103,14 +103,14 @@ class FeatureFrontEnd:
     Parameters
     ----------
     rate_hz : monitor rate (ticks per second)
-    sensors : the vehicle file's sensor section (its accuracies give kappa)
+    sensors : the detection vehicle file's sensor accuracies (kappa)
     denoise : run the causal Hankel SVD on the raw channels (the SVD of SVD-LSTM)
     window, rank, span : Hankel window L, kept rank R and buffer length of the denoiser
     fin_geometry : (positions (4, 3), + trailing-edge directions (4, 3)) of the fins, for the
         local inflow angle at each fin; None: flow angles are zero
     """
 
-    def __init__(self, rate_hz: float, sensors: Sensors, *, denoise: bool = True,
+    def __init__(self, rate_hz: float, sensors: SensorAccuracy, *, denoise: bool = True,
                  window: int = 12, rank: int = 6, span: int = 36,
                  fin_geometry: tuple[np.ndarray, np.ndarray] | None = None) -> None:
         self._fins = (None if fin_geometry is None else

@@ -1,35 +1,42 @@
-"""Fault isolation from the residual signs: which fin, which direction (paper section 3.5.3).
+"""Fault isolation: which fin, which direction (the paper's section 3.5.3, Table 4, Eq. 17-19).
 
 An offset on one fin adds a roll / pitch / yaw moment ``f = (f_K, f_M, f_N)`` (Eq. 19) whose
-signs depend on the fin and the direction (the paper's Table 4, Eq. 17-18). We derive the
-signs from the fin geometry instead of tabulating them: a + deflection moves the trailing
-edge toward ``t``, the lift on the fin points along ``-t`` and acts at the fin's centre of
-pressure ``r``, so the moment per unit lift is ``r x (-t)`` (body axes K, M, N). This works
-for any cross or X layout; for the cross layout it gives DESIGN.md's table.
+signs depend on the fin and the direction (the paper's Table 4). The signs follow from the
+fin geometry of the vehicle file instead of a table: a + deflection moves the trailing edge
+toward ``t``, the lift on the fin points along ``-t`` and acts at the fin's centre of
+pressure ``r``, so the moment per unit lift is ``r x (-t)`` (:func:`polarity_table`). This
+works for any cross or X layout; for the cross layout it gives DESIGN.md's table.
 
-Sign of the residuals. A residual is *measured minus predicted*. Under the closed-loop
-autopilot pitch and yaw are controlled and roll is not:
+Where the evidence lies depends on what the autopilot holds:
 
-* roll: the measurement shows the fault's roll moment, the model (fed the commands) does not
-  predict it, so the roll residual has the sign of ``f_K``;
-* pitch and yaw: the autopilot's compensating command is an input of the model, so the model
-  predicts the compensation's effect (opposite to the fault), while the measurement shows
-  fault plus compensation, about zero. Measured minus predicted is then again the sign of
-  the fault moment.
+* an axis the autopilot does *not* hold (roll on many vehicles) shows the fault's moment in
+  the motion: the roll angle settles where the hydrostatic restoring moment ``W GM sin(phi)``
+  balances ``f_K``, and the predictor (fed the commands) does not expect it, so the roll
+  residual has the sign of ``f_K``;
+* an axis the autopilot holds (pitch and yaw always, roll on some vehicles) shows the fault
+  in the commands: the autopilot adds the command change that cancels the fault's moment on
+  that axis. The fitted allocation (:mod:`rudder_fd.chain.allocation`) says which change
+  answers an offset on each fin; the observed change of the commands since before the alarm
+  is compared with it. The sign with which a held axis shows in the predictor's residuals
+  depends on what the model learned from closed-loop data, so those signs decide only when
+  nothing better is at hand (:func:`isolate`).
 
-So the expected residual sign pattern of a fault equals its moment polarity, on every channel.
+:class:`Isolator` runs this per tick once a deflection alarm is up; its constants are the
+named fields of :class:`IsolationConfig`.
 """
 from __future__ import annotations
 
 import math
+from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Final
 
 import numpy as np
 
+from rudder_fd.chain.allocation import Allocation
 from rudder_fd.fins import FINS, Direction, check_fin, direction_of
-from rudder_fd.sim.vehicle import Vehicle
+from rudder_fd.vehicle import DetectionVehicle
 
 AXES: Final[tuple[str, ...]] = ('roll', 'pitch', 'yaw')
 """Moment axes of the polarity table and of :func:`isolate`'s input: K, M, N."""
@@ -37,18 +44,12 @@ AXES: Final[tuple[str, ...]] = ('roll', 'pitch', 'yaw')
 PolarityTable = dict[tuple[str, int], tuple[int, int, int]]
 
 
-def _moment_directions(vehicle: Vehicle) -> np.ndarray:
-    """(4, 3) moment per unit lift of a + deflection, ``r x (-t)`` (m), FINS order."""
-    r, t = vehicle.fins.geometry()
-    return np.cross(r, -t)
-
-
-def polarity_table(vehicle: Vehicle, rel_tol: float = 0.05) -> PolarityTable:
+def polarity_table(vehicle: DetectionVehicle, rel_tol: float = 0.05) -> PolarityTable:
     """Signs of the moment a fin offset adds (our Table 4), from the fin geometry.
 
     Parameters
     ----------
-    vehicle : the vehicle (fin layout, position and radius are used)
+    vehicle : the detection vehicle (fin layout and positions are used)
     rel_tol : a component smaller than ``rel_tol`` times the largest one of its row is 0
 
     Returns
@@ -59,7 +60,7 @@ def polarity_table(vehicle: Vehicle, rel_tol: float = 0.05) -> PolarityTable:
     if not 0 <= rel_tol < 1:
         raise ValueError(f'polarity_table: rel_tol must be in [0, 1), got {rel_tol}')
     table: PolarityTable = {}
-    for fin, row in zip(FINS, _moment_directions(vehicle)):
+    for fin, row in zip(FINS, vehicle.fins.moment_directions()):
         big = float(np.max(np.abs(row)))
         signs = tuple(0 if abs(v) < rel_tol * big else (1 if v > 0 else -1) for v in row)
         table[(fin, 1)] = signs
@@ -67,38 +68,25 @@ def polarity_table(vehicle: Vehicle, rel_tol: float = 0.05) -> PolarityTable:
     return table
 
 
-def moment_per_rad(vehicle: Vehicle, speed_mps: float) -> np.ndarray:
-    """Moment added per radian of + offset on each fin, ``1/2 rho S C_La V^2 (r x -t)``.
-
-    Linear lift (small angles); see :func:`estimate_offset_deg` for the soft stall.
-
-    Parameters
-    ----------
-    vehicle : the vehicle
-    speed_mps : speed through the water (m/s)
+def moment_per_rad(vehicle: DetectionVehicle, speed_mps: float) -> np.ndarray | None:
+    """Moment added per radian of + offset on each fin, ``1/2 rho S C_La V^2 (r x -t)`` (linear lift).
 
     Returns
     -------
-    (4, 3) array, N m / rad, rows in FINS order, columns K, M, N
+    (4, 3) array, N m / rad, rows in FINS order, columns K, M, N; None when the vehicle file
+    has no fin area and lift slope
     """
     if not math.isfinite(speed_mps):
         raise ValueError(f'moment_per_rad: speed must be finite, got {speed_mps}')
-    return vehicle.fin_lift_coefficient() * speed_mps ** 2 * _moment_directions(vehicle)
+    lift = vehicle.fin_lift_coefficient()
+    if lift is None:
+        return None
+    return lift * speed_mps ** 2 * vehicle.fins.moment_directions()
 
 
 @dataclass(frozen=True)
 class Isolation:
-    """Best explanation of a residual sign pattern.
-
-    Attributes
-    ----------
-    fin : the faulty fin
-    sign : +1 or -1, the offset's sign in the fin's convention
-    direction : the same as a :class:`rudder_fd.fins.Direction`
-    score : the best candidate's score (see :func:`isolate`)
-    runner_up : ``(fin, sign)`` of the second-best candidate
-    runner_up_score : its score
-    """
+    """Best explanation of a residual sign pattern (see :func:`isolate`)."""
 
     fin: str
     sign: int
@@ -132,27 +120,17 @@ def isolate(z: Mapping[str, float] | np.ndarray, table: PolarityTable, *, penalt
     """Pick the (fin, direction) whose moment polarity best explains the residual signs.
 
     Rule: with ``z = (z_roll, z_pitch, z_yaw)`` the signed, threshold-normalized mean residuals
-    over the detection window (mean residual / threshold, so ``|z| <= 1`` is inside the band)
-    and ``e`` a candidate's expected signs from ``table``::
+    over the detection window and ``e`` a candidate's expected signs from ``table``::
 
         score = sum_{c: e_c != 0} e_c z_c  -  penalty * sum_{c: e_c = 0} max(0, |z_c| - 1)
 
-    Channels the candidate moves add their residual with the expected sign (support, or
-    contradiction when the sign is wrong); channels it leaves at ~0 are penalized by how far
-    their residual is outside the band. The candidate with the highest score wins; ties go to
-    the first in ``table``'s order. Non-finite entries of ``z`` count as 0 (no evidence).
-
-    Parameters
-    ----------
-    z : mapping with keys 'roll', 'pitch', 'yaw', or a (3,) array in that order
-    table : from :func:`polarity_table`
-    penalty : weight of the residual on channels a candidate leaves at ~0 (>= 0)
-    significance : nothing is isolated unless some ``|z_c|`` exceeds this (in thresholds)
+    The candidate with the highest score wins; ties go to the first in ``table``'s order.
+    Non-finite entries of ``z`` count as 0 (no evidence).
 
     Returns
     -------
-    The best :class:`Isolation` with the runner-up's score, or None when no channel is
-    significant or no candidate scores above 0.
+    The best :class:`Isolation`, or None when no ``|z_c|`` exceeds ``significance`` or no
+    candidate scores above 0.
     """
     if len(table) < 2:
         raise ValueError('isolate: the polarity table needs at least two candidates')
@@ -176,31 +154,19 @@ def isolate(z: Mapping[str, float] | np.ndarray, table: PolarityTable, *, penalt
                      float(second_score))
 
 
-def estimate_offset_deg(roll_residual_rad: float, speed_mps: float, fin: str, vehicle: Vehicle, *,
-                        pitch_rad: float = 0.0, stall_correction: bool = True) -> float:
+def estimate_offset_deg(roll_residual_rad: float, speed_mps: float, fin: str, vehicle: DetectionVehicle, *,
+                        pitch_rad: float = 0.0) -> float | None:
     """Offset of ``fin`` that explains a steady roll residual (deg, signed in the fin's convention).
 
-    Roll is not controlled, so in steady state the fault's roll moment is balanced by the
-    hydrostatic restoring moment: ``f_K = W z_G cos(theta) sin(phi_res)`` (the CG sits
-    ``z_G`` below the centre of buoyancy, the origin of the body frame). Dividing by the roll
-    moment per radian of that fin at this speed (:func:`moment_per_rad`) gives the offset in
-    the linear lift range. The simulator's fins (and real ones) stall softly,
-    ``C_L = C_La a_s tanh(alpha / a_s)`` with ``a_s`` = ``vehicle.fins.stall_deg``; with
-    ``stall_correction`` the linear estimate is mapped back through that curve,
-    ``alpha = a_s atanh(alpha_lin / a_s)``, capped at the fin limit ``max_deg``.
-
-    Parameters
-    ----------
-    roll_residual_rad : mean roll residual (measured minus predicted) once settled (rad)
-    speed_mps : speed through the water (m/s), > 0
-    fin : the isolated fin
-    vehicle : the vehicle (weight, z_G, fin geometry and lift)
-    pitch_rad : mean pitch angle (rad); the restoring arm shrinks with cos(pitch)
-    stall_correction : undo the soft stall (see above)
+    With roll not held by the autopilot the fault's roll moment is balanced in steady state by
+    the hydrostatic restoring moment, ``f_K = W GM cos(theta) sin(phi_res)``; dividing by the
+    roll moment per radian of that fin at this speed (:func:`moment_per_rad`, linear lift)
+    gives the offset, capped at the fin limit. Real fins stall softly, so a large offset
+    comes out somewhat low.
 
     Returns
     -------
-    offset (deg); + is trailing edge to starboard (vertical fins) or up (horizontal fins)
+    offset (deg), or None when the vehicle file has no fin area and lift slope (unknown)
 
     Raises
     ------
@@ -210,15 +176,195 @@ def estimate_offset_deg(roll_residual_rad: float, speed_mps: float, fin: str, ve
     check_fin(fin)
     if not (math.isfinite(speed_mps) and speed_mps > 0):
         raise ValueError(f'estimate_offset_deg: speed must be > 0, got {speed_mps}')
-    hull = vehicle.hull
-    moment = hull.weight_n * hull.cg_m[2] * math.cos(pitch_rad) * math.sin(roll_residual_rad)
-    k_per_rad = float(moment_per_rad(vehicle, speed_mps)[FINS.index(fin), 0])
+    per_rad = moment_per_rad(vehicle, speed_mps)
+    if per_rad is None:
+        return None
+    moment = vehicle.hull.restoring_nm_per_rad * math.cos(pitch_rad) * math.sin(roll_residual_rad)
+    k_per_rad = float(per_rad[FINS.index(fin), 0])
     if abs(k_per_rad) < 1e-12:
         raise ValueError(f'estimate_offset_deg: fin {fin} makes no roll moment in this layout')
-    alpha = moment / k_per_rad
-    fins = vehicle.fins
-    if stall_correction:
-        a_s = math.radians(fins.stall_deg)
-        limit = math.tanh(math.radians(fins.max_deg) / a_s)
-        alpha = math.copysign(a_s * math.atanh(min(abs(alpha) / a_s, limit)), alpha)
-    return math.degrees(alpha)
+    limit = vehicle.fins.max_deg
+    return max(-limit, min(limit, math.degrees(moment / k_per_rad)))
+
+
+# -- the per-tick isolator --------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class IsolationConfig:
+    """Constants of :class:`Isolator` (monitor ticks are converted with the rate).
+
+    window_s : alarm ticks averaged before deciding (s)
+    baseline_span_s : command history kept for the pre-alarm baseline (s)
+    baseline_gap_s : the baseline ends this long before the alarm, before the fault acted (s)
+    min_score : smallest sign-pattern score :func:`isolate` may decide with (thresholds)
+    min_offset_deg : a smaller implied offset is within the model's error (deg)
+    persistence_share : share of the window's roll residuals with the mean's sign for a step
+        (a manoeuvre transient swings; a fault's residual stays)
+    fade_ratio : the window's later half must keep at least this share of the earlier half's
+        mean roll residual (a transient fades; a fault does not)
+    significance : a mean normalized residual beyond this is evidence (thresholds)
+    """
+
+    window_s: float = 1.5
+    baseline_span_s: float = 12.0
+    baseline_gap_s: float = 2.0
+    min_score: float = 1.0
+    min_offset_deg: float = 3.0
+    persistence_share: float = 0.9
+    fade_ratio: float = 0.5
+    significance: float = 1.0
+
+    def __post_init__(self) -> None:
+        for name in ('window_s', 'baseline_span_s', 'baseline_gap_s', 'min_score', 'significance'):
+            if not getattr(self, name) > 0:
+                raise ValueError(f'IsolationConfig.{name} must be > 0, got {getattr(self, name)}')
+        if not self.baseline_span_s > self.baseline_gap_s:
+            raise ValueError('IsolationConfig: baseline_span_s must exceed baseline_gap_s')
+        if not 0 <= self.min_offset_deg:
+            raise ValueError(f'IsolationConfig.min_offset_deg must be >= 0, got {self.min_offset_deg}')
+        for name in ('persistence_share', 'fade_ratio'):
+            if not 0 <= getattr(self, name) <= 1:
+                raise ValueError(f'IsolationConfig.{name} must be in [0, 1], got {getattr(self, name)}')
+
+
+@dataclass(frozen=True, slots=True)
+class Candidate:
+    """The isolator's verdict: fin, sign (+1 / -1 in the fin's convention), offset estimate (deg or None)."""
+
+    fin: str
+    sign: int
+    offset_deg: float | None
+
+    @property
+    def direction(self) -> Direction:
+        return direction_of(self.fin, self.sign)
+
+
+I_PITCH, I_ROLL, I_YAW_RATE = 0, 1, 3   # residual channels (rudder_fd.chain.threshold.CHANNELS)
+
+
+class Isolator:
+    """Which fin and direction, from the residuals and the autopilot's compensation, tick by tick.
+
+    Feed every warm tick with :meth:`observe`; while a deflection alarm is up call
+    :meth:`isolate`, which returns None until it can decide and the same fin and direction
+    from then on (with a refreshed offset estimate). :meth:`release` when the alarm drops.
+
+    Parameters
+    ----------
+    vehicle : the detection vehicle (polarity, roll restoring, fin lift)
+    allocation : the autopilot's fitted allocation (the compensation patterns)
+    rate_hz : monitor rate
+    config : constants
+    """
+
+    def __init__(self, vehicle: DetectionVehicle, allocation: Allocation, rate_hz: float,
+                 config: IsolationConfig | None = None) -> None:
+        self.config = cfg = config if config is not None else IsolationConfig()
+        self.vehicle = vehicle
+        self.polarity = polarity_table(vehicle)
+        self.compensation = allocation.compensation()        # (4, 4): column i per unit + offset on fin i
+        self.roll_held = allocation.active[0]
+        n = max(1, round(cfg.window_s * rate_hz))
+        self._z: deque[np.ndarray] = deque(maxlen=n)
+        self._roll: deque[float] = deque(maxlen=n)
+        self._speed: deque[float] = deque(maxlen=n)
+        self._cmd: deque[np.ndarray] = deque(maxlen=max(n + 1, round(cfg.baseline_span_s * rate_hz)))
+        self._gap = round(cfg.baseline_gap_s * rate_hz)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget every window (a series restart)."""
+        self._z.clear()
+        self._roll.clear()
+        self._speed.clear()
+        self._cmd.clear()
+        self.release()
+
+    def release(self) -> None:
+        """The alarm dropped: the next alarm starts a new decision."""
+        self._ticks = 0
+        self._choice: tuple[str, int] | None = None
+        self._base: np.ndarray | None = None
+
+    def observe(self, z: np.ndarray, roll_residual: float, speed: float, commands: np.ndarray) -> None:
+        """One warm tick: normalized residuals (4,), roll residual (rad), speed (m/s), commands (4,) (rad)."""
+        self._z.append(z)
+        self._roll.append(roll_residual)
+        self._speed.append(speed)
+        self._cmd.append(commands)
+
+    def _offset(self, fin: str, sign: int, command_amplitude: float | None) -> float | None:
+        """Offset estimate (deg): from the roll balance where roll is free and lift is known, else
+        from the size of the autopilot's compensation (a lower bound until its integrators settle)."""
+        if not self.roll_held:
+            est = estimate_offset_deg(float(np.mean(self._roll)), float(np.mean(self._speed)), fin, self.vehicle)
+            if est is not None:
+                return est
+        if command_amplitude is None:
+            return None
+        return sign * math.degrees(max(0.0, command_amplitude))
+
+    def isolate(self) -> Candidate | None:
+        """Call on every alarm tick (after :meth:`observe`); None until decided."""
+        cfg = self.config
+        if self._choice is not None:
+            fin, sign = self._choice
+            return Candidate(fin, sign, self._offset(fin, sign, self._amplitude(fin, sign)))
+        if self._ticks == 0:
+            n_base = len(self._cmd) - self._gap
+            self._base = np.mean(np.array(list(self._cmd)[:n_base]), axis=0) if n_base > 0 else None
+        self._ticks += 1
+        if self._ticks < self._z.maxlen:
+            return None
+        zbar = np.mean(np.array(self._z), axis=0)
+        rolls = np.array(self._roll)
+        roll_significant = abs(zbar[I_ROLL]) > cfg.significance
+        if roll_significant and not self._persistent(rolls):
+            return None
+        if self._base is not None and not roll_significant and not self.roll_held:
+            return None           # roll is free: its residual must show which pair side it is
+        if self._base is None:
+            # the alarm began too soon after a restart for a pre-fault baseline of the commands:
+            # the residual signs are all there is
+            iso = isolate({'roll': zbar[I_ROLL], 'pitch': zbar[I_PITCH], 'yaw': zbar[I_YAW_RATE]}, self.polarity,
+                          significance=cfg.significance)
+            if iso is None or iso.score < cfg.min_score:
+                return None
+            fin, sign = iso.fin, iso.sign
+            amplitude = self._amplitude(fin, sign)
+        else:
+            roll_sign = (1 if zbar[I_ROLL] > 0 else -1) if roll_significant else 0
+            best = None
+            for (cand, cand_sign), (k, _, _) in self.polarity.items():
+                if roll_sign and k != roll_sign:
+                    continue
+                amp = self._amplitude(cand, cand_sign)
+                if best is None or amp > best[0]:
+                    best = (amp, cand, cand_sign)
+            amplitude, fin, sign = best
+        offset = self._offset(fin, sign, amplitude)
+        if offset is not None and abs(offset) < cfg.min_offset_deg:
+            return None
+        self._choice = (fin, sign)
+        return Candidate(fin, sign, offset)
+
+    def _amplitude(self, fin: str, sign: int) -> float | None:
+        """Offset (rad) whose compensation best matches the command change since the baseline."""
+        if self._base is None:
+            return None
+        recent = np.mean(np.array(list(self._cmd)[-self._z.maxlen:]), axis=0)
+        expected = sign * self.compensation[:, FINS.index(fin)]
+        norm = float(expected @ expected)
+        if norm <= 0:
+            return None
+        return float((recent - self._base) @ expected / norm)
+
+    def _persistent(self, rolls: np.ndarray) -> bool:
+        """A step-like roll residual: one sign throughout, the later half not fading."""
+        cfg = self.config
+        half = len(rolls) // 2
+        mean = float(np.mean(rolls))
+        same = float(np.mean(np.sign(rolls) == np.sign(mean)))
+        return (same >= cfg.persistence_share
+                and abs(float(np.mean(rolls[half:]))) >= cfg.fade_ratio * abs(float(np.mean(rolls[:half]))))

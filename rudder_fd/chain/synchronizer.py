@@ -43,7 +43,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from operator import attrgetter
 from typing import Final, cast
@@ -208,6 +208,9 @@ class Synchronizer:
     jump_back_s : a sample older than the newest accepted stamp by more than this (s)
         restarts the series (a looped bag)
     max_gap_s : longest gap (s) bridged by emitting frames; longer gaps restart the series
+    inputs : the inputs this vehicle has (default all five); samples of another input are
+        ignored like non-input samples, and only these can be stale (a vehicle without fin
+        current sensors leaves out ``'current'``)
 
     Raises
     ------
@@ -216,7 +219,12 @@ class Synchronizer:
     """
 
     def __init__(self, rate_hz: float = 10.0, timeouts_s: Mapping[str, float] | None = None,
-                 jump_back_s: float = 1.0, max_gap_s: float = DEFAULT_MAX_GAP_S) -> None:
+                 jump_back_s: float = 1.0, max_gap_s: float = DEFAULT_MAX_GAP_S,
+                 inputs: Sequence[str] = INPUTS) -> None:
+        unknown = [n for n in inputs if n not in INPUTS]
+        if unknown or not inputs:
+            raise ValueError(f'unknown input(s) {", ".join(unknown) or "(none given)"}; inputs are {", ".join(INPUTS)}')
+        self.inputs: tuple[str, ...] = tuple(n for n in INPUTS if n in inputs)
         self.rate_hz = _positive_finite('rate_hz', rate_hz)
         self.jump_back_s = _positive_finite('jump_back_s', jump_back_s)
         self.max_gap_s = _positive_finite('max_gap_s', max_gap_s)
@@ -264,7 +272,7 @@ class Synchronizer:
         frames : the frames of every tick ``t_k`` with ``t_last < t_k < sample.t``, oldest first
         """
         name = _NAME_OF_TYPE.get(type(sample))
-        if name is None:
+        if name is None or name not in self.inputs:
             return []
         sample = cast(InputSample, sample)
         self.counters.received[name] += 1
@@ -338,7 +346,7 @@ class Synchronizer:
     def _frame(self, k: int) -> Frame:
         t = k / self.rate_hz
         latest = self._latest
-        stale = tuple(n for n in INPUTS
+        stale = tuple(n for n in self.inputs
                       if latest[n] is None or latest[n].t < t - self.timeouts_s[n])
         fresh = tuple(n for n in INPUTS if n in self._fresh)
         frame = Frame(t=t, ahrs=latest['ahrs'], dvl=latest['dvl'], propeller=latest['propeller'],

@@ -40,7 +40,7 @@ def overrides(args: argparse.Namespace) -> dict:
     """Parameter values from --params-file, -p and the options, checked."""
     import yaml
 
-    from rudder_fd.ros.params import ParamError, check_values, load_params_file
+    from rudder_fd.params import ParamError, check_values, load_params_file
 
     values: dict = {}
     if args.params_file is not None:

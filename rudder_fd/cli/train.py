@@ -5,15 +5,20 @@ import argparse
 import math
 from pathlib import Path
 
+from rudder_fd.cli.inputs import add_input_arguments, input_settings
+
 EPILOG = """\
 examples:
-  rudder-fd train --bag bags/healthy_1 --bag bags/healthy_2 --out models/my_auv.pt
-  rudder-fd train --bag bags/healthy_1 --out models/rls.pt --method rls
-  rudder-fd train --bag bags/healthy_1 --out models/quick.pt --epochs 50 --seed 3
+  rudder-fd train --vehicle my_auv.yaml --bag bags/healthy_1 --bag bags/healthy_2 --out models/my_auv.pt
+  rudder-fd train --vehicle my_auv.yaml --params-file my_auv_params.yaml --bag bags/h1 --out models/my_auv.pt
+  rudder-fd train --vehicle sailfish210 --bag bags/healthy_1 --out models/rls.pt --method rls
 
-Bags must hold the five monitor inputs (AHRS, DVL, propeller, fin commands, fin currents) of
-healthy missions only. The model (TorchScript) and MODEL.json (features, normalization,
-threshold calibration, current model, provenance) are written side by side.
+Bags must hold healthy missions only, with the monitor inputs (AHRS, DVL, propeller, fin
+commands and, if the vehicle has them, fin currents) on the topics of the parameter file
+(--params-file: the node's YAML, same keys and checks; default: the node's defaults). The
+vehicle file (--vehicle; 'rudder-fd vehicle template' prints one) is stored in the model.
+The model (TorchScript) and MODEL.json (features, normalization, threshold calibration,
+allocation, current model, vehicle, provenance) are written side by side.
 """
 
 
@@ -31,8 +36,10 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
                    help='predictor (default: %(default)s)')
     p.add_argument('--epochs', type=int, default=500, help='training epochs (default: %(default)s, Table 3)')
     p.add_argument('--seed', type=int, default=0, help='seed of weights and batch order (default: 0)')
-    p.add_argument('--vehicle', default='sailfish210', metavar='NAME_OR_YAML',
-                   help='vehicle file: sensor accuracies and geometry (default: %(default)s)')
+    p.add_argument('--vehicle', required=True, metavar='YAML_OR_PRESET',
+                   help="detection vehicle file ('rudder-fd vehicle template'), or a shipped preset "
+                        '(sailfish210, remus100)')
+    add_input_arguments(p)
     p.add_argument('--quiet', action='store_true', help='no progress bar')
     return p
 
@@ -40,14 +47,17 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
 def run(args: argparse.Namespace) -> int:
     """Train and print the summary."""
     from rudder_fd.errors import RudderFdError
-    from rudder_fd.sim.vehicle import load_vehicle
+    from rudder_fd.params import input_options
     from rudder_fd.training import Method, train_model
+    from rudder_fd.vehicle import load_vehicle
 
     if args.epochs < 1:
         raise RudderFdError(f'--epochs must be >= 1, got {args.epochs}')
     vehicle = load_vehicle(args.vehicle)
+    settings = input_settings(args)
     s = train_model(args.bag, args.out, vehicle, method=Method(args.method), epochs=args.epochs,
-                    seed=args.seed, progress=not args.quiet)
+                    seed=args.seed, progress=not args.quiet, options=input_options(settings),
+                    namespace=args.namespace)
     units = {'pitch': ('deg', 1.0), 'roll': ('deg', 1.0), 'yaw_acc': ('deg/s^2', 1.0), 'yaw_rate': ('deg/s', 1.0)}
     print(f'wrote {s.path} and {s.path.with_suffix(".json").name}: {s.method.value} on {vehicle.name}, '
           f'{s.n_train_ticks} training and {s.n_val_ticks} held-out ticks, {s.elapsed_s:.0f} s')

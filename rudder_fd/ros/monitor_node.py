@@ -39,11 +39,11 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from msg_adapters.validate import AdapterOptions, InputAdapter, TimeBase
-from rudder_fd.chain.monitor import Diagnosis, Monitor, MonitorConfig, Status, TickRecord
+from msg_adapters.validate import InputAdapter, TimeBase
+from rudder_fd.chain.monitor import Diagnosis, Monitor, Status, TickRecord
 from rudder_fd.chain.reorder import ReorderBuffer
 from rudder_fd.ros import status as st
-from rudder_fd.ros.params import (
+from rudder_fd.params import (
     DIAGNOSTICS_TOPIC,
     FAULT_TOPIC,
     NODE_NAME,
@@ -53,9 +53,10 @@ from rudder_fd.ros.params import (
     NodeSettings,
     ParamError,
     ParamSpec,
+    input_options,
+    monitor_config,
     settings_from,
 )
-from rudder_fd.chain.synchronizer import INPUTS
 
 FAULT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -115,26 +116,23 @@ class MonitorNode(Node):
         model_path = s['model'] or None
         model, vehicle = load_monitor_model(model_path)
         self.model_name = getattr(model, 'path', None)
-        config = MonitorConfig(detector=s['detector'], clear_s=s['clear_s'], jam_hold_s=s['jam_hold_s'],
-                               blade_off_hold_s=s['blade_off_hold_s'], isolation_window_s=s['isolation_window_s'],
-                               timeouts_s=s.timeouts())
+        self.inputs = inputs = input_options(s)
+        if 'current' in inputs.inputs and 'current' not in model.metadata.get('inputs', inputs.inputs):
+            raise ParamError(f'model {self.model_name}: trained without fin currents; set current_topic: ""')
+        config = monitor_config(s)
         self.monitor = Monitor(model, vehicle, config, on_tick=self._on_tick)
         _warm_up(model)
         self.reorder = ReorderBuffer(s['reorder_window_s'])
         self.time_base = TimeBase()
-        options = AdapterOptions(frame=s['frame'], fin_joints=tuple(s['fin_joints']),
-                                 fin_order=tuple(s['fin_order']), fin_signs=tuple(s['fin_signs']),
-                                 propeller_joint=s['propeller_joint'])
-        self.adapters: dict[str, InputAdapter] = {}
-        self.topics = s.topics()
-        self._topic_names = {kind: topic for kind, (topic, _) in self.topics.items()}
+        self.adapters: dict[str, InputAdapter] = inputs.adapters(self.time_base)
+        ns, name = self.get_namespace(), self.get_name()
+        self._topic_names = {kind: inputs.topic(kind, ns, name) for kind in inputs.inputs}
+        self.topics = {kind: (self._topic_names[kind], inputs.msg_type(kind)) for kind in inputs.inputs}
         input_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=s['qos_depth'],
                                reliability=ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE)
         self._subs = []
-        for kind in INPUTS:
+        for kind, adapter in self.adapters.items():
             topic, msg_type = self.topics[kind]
-            adapter = InputAdapter(kind, msg_type, self.time_base, options)
-            self.adapters[kind] = adapter
             cls = _message_class(msg_type)
             self._subs.append(self.create_subscription(
                 cls, topic, lambda msg, a=adapter: self._on_input(a, msg), input_qos))
@@ -143,15 +141,17 @@ class MonitorNode(Node):
         self._signal_pubs = tuple(self.create_publisher(Vector3Stamped, f'~/{name}', 10)
                                   for name in ('residual', 'threshold', 'prediction'))
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self._last_arrival = dict.fromkeys(INPUTS, -math.inf)   # steady s, per input
+        self._last_arrival = dict.fromkeys(self.adapters, -math.inf)   # steady s, per input
         self._published_key: tuple | None = None
         self._diag_override: Diagnosis | None = None
         self._latency_ms: deque[float] = deque(maxlen=_LATENCY_WINDOW)
         self._timer = None
         self._make_timer()
+        off = '; checks off: ' + '; '.join(self.monitor.checks_off) if self.monitor.checks_off else ''
         self.get_logger().info(
             f'monitoring {vehicle.name} with {self.model_name} ({s["detector"]}); inputs '
-            + ', '.join(f'{k} {t}' for k, (t, _) in self.topics.items()) + f'; verdicts on {FAULT_TOPIC}')
+            + ', '.join(f'{k} {t}' for k, (t, _) in self.topics.items())
+            + f'; verdicts on {self._fault_pub.topic_name}{off}')
 
     def _make_timer(self) -> None:
         if self._timer is not None:
@@ -256,8 +256,8 @@ class MonitorNode(Node):
     def _on_timer(self) -> None:
         now = time.monotonic()
         silence = self.settings['silence_timeout_s']
-        silent = tuple(k for k in INPUTS if now - self._last_arrival[k] > silence)
-        if len(silent) == len(INPUTS):
+        silent = tuple(k for k in self.adapters if now - self._last_arrival[k] > silence)
+        if len(silent) == len(self.adapters):
             if len(self.reorder):
                 self._step(self.reorder.flush(), time.perf_counter())
             base = self.monitor.diagnosis
@@ -282,7 +282,8 @@ class MonitorNode(Node):
             if c.time_jumps:
                 pairs.append((f'{kind}.time_jumps', c.time_jumps))
         counters = self.monitor.sync.counters
-        pairs += [('ticks', self.monitor.ticks), ('resets', counters.resets),
+        pairs += [('checks_off', '; '.join(self.monitor.checks_off) or 'none'),
+                  ('ticks', self.monitor.ticks), ('resets', counters.resets),
                   ('events', len(self.monitor.events)), ('model', str(self.model_name)),
                   ('detector', self.settings['detector'])]
         if self._latency_ms:

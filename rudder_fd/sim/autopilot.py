@@ -109,7 +109,7 @@ class Autopilot:
         c_n = g.heading_kp * e_psi + g.heading_ki_per_s * self._i_heading - g.heading_kd_s * m.r
         if yaw_command is not None:
             c_n = yaw_command
-        c_k = -g.roll_kp * m.roll - g.roll_kd_s * m.p
+        c_k = -g.roll_kp * m.roll - g.roll_kd_s * m.p if g.controls_roll else 0.0
 
         fins = self.allocation @ np.array([c_k, c_m, c_n])
         np.clip(fins, -self.fin_max, self.fin_max, out=fins)

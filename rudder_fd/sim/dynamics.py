@@ -56,7 +56,7 @@ N_COLS = C_TARGET + 4
 
 def pack_parameters(vehicle: Vehicle) -> np.ndarray:
     """Flatten the vehicle's scalar parameters into the kernel's parameter vector."""
-    h, d, f, pr, sc = vehicle.hull, vehicle.damping, vehicle.fins, vehicle.propeller, vehicle.servo_current
+    h, d, f, pr, sc = vehicle.hull, vehicle.damping, vehicle.fins, vehicle.propeller, vehicle.servo
     p = np.zeros(N_PARAMS)
     p[P_W], p[P_B] = h.weight_n, h.buoyancy_n
     p[P_XG], p[P_YG], p[P_ZG] = h.cg_m
@@ -77,7 +77,7 @@ def pack_parameters(vehicle: Vehicle) -> np.ndarray:
     p[P_DP], p[P_KT0], p[P_KTJ], p[P_KQ0], p[P_KQJ] = pr.diameter_m, pr.kt0, pr.kt_j, pr.kq0, pr.kq_j
     p[P_WAKE], p[P_TPROP], p[P_NMAX] = pr.wake_fraction, pr.time_constant_s, pr.n_max_rps
     p[P_IIDLE], p[P_ILOAD], p[P_ISPEED] = sc.idle_a, sc.load_a_per_nm, sc.speed_a_per_rad_s
-    p[P_ISTART], p[P_TSTART], p[P_ISTALL] = sc.start_a, sc.start_time_constant_s, sc.stall_a
+    p[P_ISTART], p[P_TSTART], p[P_ISTALL] = sc.start_a, sc.start_time_constant_s, sc.stall_current_a
     p[P_ESTALL], p[P_DEADBAND] = math.radians(sc.stall_error_deg), math.radians(sc.deadband_deg)
     return p
 

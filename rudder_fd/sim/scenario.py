@@ -45,6 +45,7 @@ from typing import Any, Final, TypeVar
 import yaml
 
 from rudder_fd.errors import ScenarioError
+from rudder_fd.faults import FaultType
 from rudder_fd.fins import FINS, Direction, direction_of, sign_of
 
 SCENARIO_DIR: Final[Path] = Path(__file__).resolve().parent.parent / 'data' / 'scenarios'
@@ -78,19 +79,6 @@ _R = TypeVar('_R')
 _TOPIC_NAME: Final[re.Pattern[str]] = re.compile(r'/?[A-Za-z_][A-Za-z0-9_]*(?:/[A-Za-z_][A-Za-z0-9_]*)*')
 """ROS 2 topic name (rcl rules): '/' separated tokens of [A-Za-z0-9_], none starting with a
 digit, no empty token, no trailing '/'; repeated underscores are checked separately."""
-
-
-class FaultType(str, Enum):
-    """Kind of fin fault injected by the simulator (the paper's Table 1)."""
-
-    DEFLECTION = 'deflection'
-    """The fin holds a constant offset added to its command (deg, :attr:`FaultSpec.offset_deg`)."""
-    BLADE_OFF = 'blade_off'
-    """The blade is gone: no lift, near-zero load current."""
-    JAM = 'jam'
-    """The fin sticks at its angle at the onset; the servo draws stall current."""
-    LOSS_OF_EFFECTIVENESS = 'loss_of_effectiveness'
-    """Part of the blade's lift is lost (:attr:`FaultSpec.loss`, fraction)."""
 
 
 class MissionKind(str, Enum):
@@ -632,6 +620,8 @@ class Scenario:
     topics : TopicNames
     start_depth_m : float or None
         initial depth (m), None = start at the mission depth
+    roll_control : bool or None
+        switch the autopilot's roll loop on (true) or off (false); None = as the vehicle file says
     """
 
     name: str
@@ -644,6 +634,7 @@ class Scenario:
     rates: TopicRates = field(default_factory=TopicRates)
     topics: TopicNames = field(default_factory=TopicNames)
     start_depth_m: float | None = None
+    roll_control: bool | None = None
 
     def __post_init__(self) -> None:
         _set(self, 'name', _text(self.name, 'name'))
@@ -655,6 +646,8 @@ class Scenario:
         _instance(self.rates, TopicRates, 'rates')
         _instance(self.topics, TopicNames, 'topics')
         _set(self, 'start_depth_m', _optional_number(self.start_depth_m, 'start_depth_m', ge=0.0, le=MAX_DEPTH_M))
+        if self.roll_control is not None and not isinstance(self.roll_control, bool):
+            raise _FieldError('roll_control', f'must be true, false or null, got {_describe(self.roll_control)}')
         if isinstance(self.faults, (str, Mapping)) or not isinstance(self.faults, Iterable):
             raise _FieldError('faults', f'must be a list of faults, got {_describe(self.faults)}')
         _set(self, 'faults', tuple(self.faults))
@@ -692,6 +685,7 @@ class Scenario:
             'vehicle': self.vehicle,
             'duration_s': self.duration_s,
             'start_depth_m': self.start_depth_m,
+            'roll_control': self.roll_control,
             'mission': self.mission.to_dict(),
             'environment': dataclasses.asdict(self.environment),
             'faults': [f.to_dict() for f in self.faults],

@@ -31,7 +31,8 @@ from rudder_fd.sim.autopilot import Autopilot, Measurement, cruise_shaft_speed, 
 from rudder_fd.sim.environment import CurrentModel, make_waves
 from rudder_fd.sim.guidance import Guidance
 from rudder_fd.sim.scenario import FaultSpec, FaultType, Scenario
-from rudder_fd.sim.vehicle import G, Vehicle, load_vehicle
+from rudder_fd.sim.vehicle import Vehicle, load_vehicle
+from rudder_fd.vehicle import G
 
 PHYSICS_HZ = 100.0
 DT = 1.0 / PHYSICS_HZ
@@ -60,7 +61,10 @@ class Simulator:
     def __init__(self, scenario: Scenario, seed: int, vehicle: Vehicle | None = None) -> None:
         self.scenario = scenario
         self.seed = seed
-        self.vehicle = vehicle if vehicle is not None else load_vehicle(scenario.vehicle)
+        vehicle = vehicle if vehicle is not None else load_vehicle(scenario.vehicle)
+        if scenario.roll_control is not None:
+            vehicle = vehicle.with_roll_control(scenario.roll_control)
+        self.vehicle = vehicle
         self.plant = dyn.Plant(self.vehicle)
         rngs = [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(7)]
         self._rng_ahrs, self._rng_dvl, self._rng_prop, self._rng_cur, self._rng_nav = rngs[2:]
@@ -147,6 +151,7 @@ class Simulator:
             'scenario': self.scenario.to_dict(),
             'seed': self.seed,
             'vehicle': self.vehicle.name,
+            'roll_control': self.vehicle.autopilot.controls_roll,
             'duration_s': self.scenario.duration_s,
             'physics_hz': PHYSICS_HZ,
             'faults': self.fault_log,

@@ -1,7 +1,13 @@
-"""Vehicle files: hull, hydrodynamic coefficients, fins, propeller, servos, sensors, autopilot.
+"""The simulator's plant files: the detection vehicle file plus what only a simulator needs.
 
-A vehicle file is YAML; every key carries its unit and the file cites where each number
-comes from. Hydrodynamic coefficients use SNAME names (``X_udot``, ``M_qq`` for
+A plant file is YAML and *extends* the detection vehicle file of :mod:`rudder_fd.vehicle`:
+its ``hull``, ``fins``, ``servo``, ``sensors`` and ``autopilot`` sections hold the detection
+keys plus the plant's own (buoyancy, inertia, fin drag and servo dynamics, the servo current
+model, sensor noise, autopilot gains), and ``added_mass``, ``damping`` and ``propeller`` are
+the plant's alone. :func:`load_vehicle` reads both parts of one file: the detection part
+through :func:`rudder_fd.vehicle.vehicle_from_dict` (``Vehicle.detection``), the rest here.
+The detection chain never imports this module. Every key carries its unit and the file
+cites where each number comes from. Hydrodynamic coefficients use SNAME names (``X_udot``, ``M_qq`` for
 ``M_{q|q|}``, ``Y_uv`` ...) in the sign convention of Fossen (2011) and Prestero (2001):
 the force or moment *on* the vehicle is the coefficient times its term.
 
@@ -18,13 +24,13 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from rudder_fd.errors import VehicleError
 from rudder_fd.fins import FINS, LAYOUT_OFFSET_DEG, fin_geometry
+from rudder_fd.vehicle import G, PRESET_DIR, DetectionVehicle, preset_names, read_yaml
+from rudder_fd.vehicle import vehicle_from_dict as detection_from_dict
 
-VEHICLE_DIR = Path(__file__).resolve().parent.parent / 'data' / 'vehicles'
-G = 9.81  # gravity (m/s^2)
+VEHICLE_DIR = PRESET_DIR
 
 
 @dataclass(frozen=True)
@@ -125,14 +131,14 @@ class Propeller:
 
 @dataclass(frozen=True)
 class ServoCurrent:
-    """Fin servo current model (A)."""
+    """Fin servo current model (A), the plant file's ``servo`` section."""
 
     idle_a: float               # electronics, fin at rest and unloaded
     load_a_per_nm: float        # motor current per N m of hinge moment
     speed_a_per_rad_s: float    # friction / back-EMF current per rad/s of servo speed
     start_a: float              # start transient when the servo accelerates from rest to full rate
     start_time_constant_s: float
-    stall_a: float              # locked-rotor (stall) current
+    stall_current_a: float      # locked-rotor (stall) current
     stall_error_deg: float      # position error at which a blocked servo reaches stall current
     deadband_deg: float         # servo position deadband
 
@@ -166,7 +172,11 @@ class Sensors:
 
 @dataclass(frozen=True)
 class Autopilot:
-    """Gains of the depth / pitch / heading / speed / roll loops (SI, rad)."""
+    """Gains of the depth / pitch / heading / speed / roll loops (SI, rad).
+
+    The roll loop (``roll_kp``, ``roll_kd_s``: a PD law adding differential fin commands)
+    runs only when ``controls_roll`` is true; the scenario can switch it (``roll_control``).
+    """
 
     depth_kp_rad_per_m: float
     depth_ki_rad_per_ms: float
@@ -181,11 +191,12 @@ class Autopilot:
     speed_kp_rps_per_mps: float
     speed_ki_rps_per_m: float
     los_lookahead_m: float
+    controls_roll: bool = False
 
 
 @dataclass(frozen=True)
 class Vehicle:
-    """A whole vehicle file."""
+    """A whole plant file; ``detection`` is its detection part (what the chain may know)."""
 
     name: str
     description: str
@@ -195,9 +206,10 @@ class Vehicle:
     damping: Damping
     fins: Fins
     propeller: Propeller
-    servo_current: ServoCurrent
+    servo: ServoCurrent
     sensors: Sensors
     autopilot: Autopilot
+    detection: DetectionVehicle
 
     def mass_matrices(self) -> tuple[np.ndarray, np.ndarray]:
         """Rigid-body and added-mass matrices M_RB, M_A (6x6), origin at the CB (Fossen 3.44, 6.36)."""
@@ -220,6 +232,13 @@ class Vehicle:
         """1/2 rho S C_L_alpha of one fin (kg/m): its lift per (m/s)^2 per rad."""
         return 0.5 * self.hull.rho_kgm3 * self.fins.area_m2 * self.fins.lift_slope_per_rad
 
+    def with_roll_control(self, on: bool) -> Vehicle:
+        """The same vehicle with its autopilot's roll loop switched on or off (plant and detection part)."""
+        if on == self.autopilot.controls_roll:
+            return self
+        return dataclasses.replace(self, autopilot=dataclasses.replace(self.autopilot, controls_roll=on),
+                                   detection=dataclasses.replace(self.detection, controls_roll=on))
+
 
 def _skew(v: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
@@ -227,7 +246,7 @@ def _skew(v: np.ndarray) -> np.ndarray:
 
 _SECTIONS: dict[str, type] = {
     'hull': Hull, 'added_mass': AddedMass, 'damping': Damping, 'fins': Fins,
-    'propeller': Propeller, 'servo_current': ServoCurrent, 'sensors': Sensors,
+    'propeller': Propeller, 'servo': ServoCurrent, 'sensors': Sensors,
     'autopilot': Autopilot,
 }
 _POSITIVE = {
@@ -235,17 +254,17 @@ _POSITIVE = {
     'fins': ('area_m2', 'lift_slope_per_rad', 'stall_deg', 'max_deg', 'servo_time_constant_s',
              'servo_rate_deg_s', 'radius_m'),
     'propeller': ('diameter_m', 'time_constant_s', 'n_max_rps', 'kt0', 'kq0'),
-    'servo_current': ('stall_a', 'start_time_constant_s', 'stall_error_deg'),
+    'servo': ('stall_current_a', 'start_time_constant_s', 'stall_error_deg'),
 }
 
 
 def vehicle_names() -> list[str]:
     """Names of the shipped vehicle presets."""
-    return sorted(p.stem for p in VEHICLE_DIR.glob('*.yaml'))
+    return preset_names()
 
 
 def load_vehicle(name_or_path: str | Path) -> Vehicle:
-    """Load a preset by name (``sailfish210``, ``remus100``) or a vehicle YAML by path.
+    """Load a preset by name (``sailfish210``, ``remus100``) or a plant YAML by path.
 
     Raises
     ------
@@ -262,13 +281,7 @@ def load_vehicle(name_or_path: str | Path) -> Vehicle:
         path = VEHICLE_DIR / f'{text}.yaml'
     if not path.is_file():
         raise VehicleError(f'vehicle file {text!r} does not exist')
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, 'problem_mark', None)
-        where = f' at line {mark.line + 1}' if mark is not None else ''
-        raise VehicleError(f'vehicle {path.name!r}: not valid YAML{where}') from None
-    return vehicle_from_dict(data, path.name)
+    return vehicle_from_dict(read_yaml(path), path.name)
 
 
 def vehicle_from_dict(data: Any, source: str) -> Vehicle:
@@ -278,19 +291,17 @@ def vehicle_from_dict(data: Any, source: str) -> Vehicle:
 
     if not isinstance(data, dict):
         raise VehicleError(f'vehicle {source!r}: the file must be a mapping of sections')
-    known = {'name', 'description', 'source', *_SECTIONS}
-    for key in data:
-        if key not in known:
-            raise fail(str(key), f'unknown key; known keys are {", ".join(sorted(known))}')
+    # the detection part first: it reports every key that neither part knows
+    own = {section: (frozenset(f.name for f in fields(cls)) if section in ('hull', 'fins', 'servo',
+                                                                          'sensors', 'autopilot') else '*')
+           for section, cls in _SECTIONS.items()}
+    detection = detection_from_dict(data, source, extra=own)
     parts: dict[str, Any] = {}
     for section, cls in _SECTIONS.items():
         raw = data.get(section)
         if not isinstance(raw, dict):
             raise fail(section, 'missing section (a mapping)')
         names = {f.name: f for f in fields(cls)}
-        for key in raw:
-            if key not in names:
-                raise fail(f'{section}.{key}', f'unknown key; known keys are {", ".join(names)}')
         values: dict[str, Any] = {}
         for name, f in names.items():
             if name not in raw:
@@ -315,12 +326,17 @@ def vehicle_from_dict(data: Any, source: str) -> Vehicle:
                    f'{hull.weight_n:.1f} N')
     if any(i <= 0 for i in hull.inertia_kgm2):
         raise fail('hull.inertia_kgm2', 'moments of inertia must be > 0')
-    name = data.get('name', Path(source).stem)
-    return Vehicle(name=str(name), description=str(data.get('description', '')),
-                   source=str(data.get('source', '')), **parts)
+    if detection.fins.area_m2 is None:
+        raise fail('fins.area_m2', 'missing: the plant needs the fin area and lift slope')
+    return Vehicle(name=detection.name, description=detection.description, source=detection.source,
+                   detection=detection, **parts)
 
 
 def _check_value(value: Any, annotation: str, fail) -> Any:
+    if annotation == 'bool':
+        if not isinstance(value, bool):
+            raise fail(f'must be true or false, got {value!r}')
+        return value
     if annotation == 'str':
         if not isinstance(value, str):
             raise fail(f'must be a string, got {value!r}')

@@ -72,13 +72,13 @@ propeller:
   wake_fraction: 0.1
   time_constant_s: 0.3
   n_max_rps: 30.0
-servo_current:
+servo:
   idle_a: 0.05
   load_a_per_nm: 15.0         # assumed: about 0.5 A at a 15 deg fin at 1.5 m/s
   speed_a_per_rad_s: 0.05
   start_a: 0.95               # start transient, about 1 A in all
   start_time_constant_s: 0.15
-  stall_a: 2.5
+  stall_current_a: 2.5
   stall_error_deg: 2.0
   deadband_deg: 0.3
 sensors:
@@ -112,8 +112,9 @@ autopilot:
   heading_kp: 1.2
   heading_ki_per_s: 0.01
   heading_kd_s: 0.8
-  roll_kp: 0.0
-  roll_kd_s: 0.0
+  controls_roll: false         # the roll loop below runs only when true (scenario: roll_control)
+  roll_kp: 1.0                  # assumed: PD roll loop, virtual deflection (rad) per rad of roll
+  roll_kd_s: 0.10               # assumed (s)
   speed_kp_rps_per_mps: 5.0
   speed_ki_rps_per_m: 1.0
   los_lookahead_m: 10.0

@@ -72,13 +72,13 @@ propeller:
   wake_fraction: 0.1            # assumed
   time_constant_s: 0.3          # assumed
   n_max_rps: 50.0               # Table 2
-servo_current:
+servo:
   idle_a: 0.05                  # assumed
   load_a_per_nm: 3.0            # assumed: about 0.5 A at a 15 deg fin at 2 m/s
   speed_a_per_rad_s: 0.05       # assumed
   start_a: 0.95                 # Fig. 13: start current close to 1 A
   start_time_constant_s: 0.15   # assumed
-  stall_a: 2.5                  # section 3.5.1: rudder current up to 2.5 A
+  stall_current_a: 2.5                  # section 3.5.1: rudder current up to 2.5 A
   stall_error_deg: 2.0          # assumed
   deadband_deg: 0.3             # assumed
 sensors:                        # assumed typical AHRS / DVL grades; DVL accuracy 2 % as in the paper
@@ -112,8 +112,9 @@ autopilot:
   heading_kp: 1.2
   heading_ki_per_s: 0.01
   heading_kd_s: 1.5
-  roll_kp: 0.0
-  roll_kd_s: 0.0
+  controls_roll: false         # the roll loop below runs only when true (scenario: roll_control)
+  roll_kp: 1.0                  # assumed: PD roll loop, virtual deflection (rad) per rad of roll
+  roll_kd_s: 0.15               # assumed (s)
   speed_kp_rps_per_mps: 6.0
   speed_ki_rps_per_m: 1.0
   los_lookahead_m: 20.0

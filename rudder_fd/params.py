@@ -10,10 +10,17 @@ matches this table.
 :func:`load_params_file` reads a ROS 2 parameter file (``/**:`` or ``<node name>:`` with
 ``ros__parameters:``) and checks every key, type and value against the table, so a typo or a
 value out of range stops the node at start with one line naming the file and the key.
+
+The offline tools (``train``, ``analyze``, ``evaluate``) read the same file with the same
+checks: :func:`input_options` and :func:`monitor_config` turn settings into what both the
+node and the bag reader use, so a bag analyzed offline is read exactly as the node reads the
+live topics. Topic names are relative by default (``ahrs/imu`` ...): ``-r __ns:=/auv1`` moves
+every input and ``rudder_fault``; ``/diagnostics`` stays absolute, by convention.
 """
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,13 +29,16 @@ from typing import Any, Final
 import yaml
 
 from msg_adapters.convert import FIN_JOINTS, FRAMES
-from msg_adapters.validate import INPUT_TYPES
+from msg_adapters.validate import INPUT_TYPES, AdapterError, AdapterOptions, InputOptions
 from rudder_fd.errors import RudderFdError
 from rudder_fd.fins import FINS
 
 NODE_NAME: Final[str] = 'rudder_fd_monitor'
 DIAGNOSTICS_TOPIC: Final[str] = '/diagnostics'
-FAULT_TOPIC: Final[str] = '/rudder_fault'
+FAULT_TOPIC: Final[str] = 'rudder_fault'
+"""Relative: it moves with the node's namespace, as the inputs do."""
+
+_TOPIC_TOKEN: Final = re.compile(r'[A-Za-z_][A-Za-z0-9_]*')
 
 
 class ParamError(RudderFdError, ValueError):
@@ -112,17 +122,19 @@ SPECS: Final[tuple[ParamSpec, ...]] = (
               choices=('cusum', 'persistence')),
     ParamSpec('frame', 'auto', "frames of the AHRS and DVL messages: 'auto' (REP-103 unless the frame id ends "
               "in _ned / _frd), 'rep103' or 'ned'", choices=FRAMES),
-    ParamSpec('ahrs_topic', '/ahrs/imu', 'AHRS input (sensor_msgs/msg/Imu)'),
-    ParamSpec('dvl_topic', '/dvl/twist', 'DVL input: body velocity over ground'),
+    ParamSpec('ahrs_topic', 'ahrs/imu', 'AHRS input (sensor_msgs/msg/Imu); relative names resolve in the '
+              "node's namespace"),
+    ParamSpec('dvl_topic', 'dvl/twist', 'DVL input: body velocity over ground'),
     ParamSpec('dvl_type', INPUT_TYPES['dvl'][0], 'message type of dvl_topic', choices=INPUT_TYPES['dvl']),
-    ParamSpec('propeller_topic', '/thruster/state', 'propeller shaft speed input (rad/s)'),
+    ParamSpec('propeller_topic', 'thruster/state', 'propeller shaft speed input (rad/s)'),
     ParamSpec('propeller_type', INPUT_TYPES['propeller'][0], 'message type of propeller_topic',
               choices=INPUT_TYPES['propeller']),
     ParamSpec('propeller_joint', 'propeller', 'joint name of the propeller in a JointState'),
-    ParamSpec('command_topic', '/rudder/command', 'fin angle commands input (rad)'),
+    ParamSpec('command_topic', 'rudder/command', 'fin angle commands input (rad)'),
     ParamSpec('command_type', INPUT_TYPES['command'][0], 'message type of command_topic',
               choices=INPUT_TYPES['command']),
-    ParamSpec('current_topic', '/rudder/current', 'fin servo currents input (A)'),
+    ParamSpec('current_topic', 'rudder/current', 'fin servo currents input (A); "" if the vehicle has no '
+              'fin current sensors (jam and blade off from the currents are then off)'),
     ParamSpec('current_type', INPUT_TYPES['current'][0], 'message type of current_topic',
               choices=INPUT_TYPES['current']),
     ParamSpec('fin_joints', list(FIN_JOINTS), 'JointState joint names of the top, bottom, port and starboard fins'),
@@ -251,10 +263,55 @@ def settings_from(values: Mapping[str, Any]) -> NodeSettings:
     merged = defaults()
     merged.update(check_values(values, 'parameters'))
     topics = [merged[f'{k}_topic'] for k in ('ahrs', 'dvl', 'propeller', 'command', 'current')]
-    dupes = sorted({t for t in topics if topics.count(t) > 1})
+    for kind, topic in zip(('ahrs', 'dvl', 'propeller', 'command', 'current'), topics):
+        if not topic and kind != 'current':
+            raise ParamError(f'parameters: {kind}_topic must name a topic (only current_topic may be "")')
+        if topic and not _valid_topic(topic):
+            raise ParamError(f'parameters: {kind}_topic {topic!r} is not a valid ROS 2 topic name (tokens of '
+                             "letters, digits and '_' separated by '/', optionally starting with '/' or '~/')")
+    named = [t for t in topics if t]
+    dupes = sorted({t for t in named if named.count(t) > 1})
     if dupes:
         raise ParamError(f'parameters: two inputs on the same topic {", ".join(dupes)}')
     return NodeSettings(merged)
+
+
+def _valid_topic(name: str) -> bool:
+    body = name[2:] if name.startswith('~/') else name[1:] if name.startswith('/') else name
+    return bool(body) and '__' not in body and all(_TOPIC_TOKEN.fullmatch(t) for t in body.split('/'))
+
+
+def input_options(settings: NodeSettings) -> InputOptions:
+    """What the node subscribes to and the offline tools read, from the settings."""
+    v = settings.values
+    try:
+        adapter = AdapterOptions(frame=v['frame'], fin_joints=tuple(v['fin_joints']), fin_order=tuple(v['fin_order']),
+                                 fin_signs=tuple(v['fin_signs']), propeller_joint=v['propeller_joint'])
+        return InputOptions(topics=tuple((k, t) for k, (t, _) in settings.topics().items()),
+                            types=tuple((k, ty) for k, (_, ty) in settings.topics().items()), adapter=adapter)
+    except AdapterError as exc:
+        raise ParamError(f'parameters: {exc}') from None
+
+
+def monitor_config(settings: NodeSettings, **changes: Any):
+    """The :class:`~rudder_fd.chain.monitor.MonitorConfig` of the settings (the node's and offline's)."""
+    from rudder_fd.chain.isolation import IsolationConfig
+    from rudder_fd.chain.monitor import MonitorConfig
+
+    v = settings.values
+    values = dict(detector=v['detector'], clear_s=v['clear_s'], jam_hold_s=v['jam_hold_s'],
+                  blade_off_hold_s=v['blade_off_hold_s'],
+                  isolation=IsolationConfig(window_s=v['isolation_window_s']),
+                  timeouts_s=settings.timeouts(), inputs=input_options(settings).inputs)
+    values.update(changes)
+    return MonitorConfig(**values)
+
+
+def offline_settings(params_file: Path | None, node_name: str = NODE_NAME) -> NodeSettings:
+    """Settings for the offline tools: a parameter file's entries for the node (or the defaults)."""
+    values = load_params_file(params_file, node_name) if params_file is not None else {}
+    values = {k: v for k, v in values.items() if k not in ROS_BUILTIN}
+    return settings_from(values)
 
 
 def yaml_text(specs: Sequence[ParamSpec] = SPECS, node_name: str = NODE_NAME) -> str:
@@ -262,7 +319,7 @@ def yaml_text(specs: Sequence[ParamSpec] = SPECS, node_name: str = NODE_NAME) ->
     lines = [
         '# Parameters of the rudder_fd monitor node (rudder-fd monitor / ros2 run rudder_fd monitor).',
         '# Defaults shown; every value is checked at start-up (type, range, choices) and a bad one',
-        '# stops the node with one line. Generated from rudder_fd/ros/params.py; a test keeps them equal.',
+        '# stops the node with one line. Generated from rudder_fd/params.py; a test keeps them equal.',
         '#   rudder-fd monitor --params-file config/rudder_fd.yaml',
         '#   ros2 run rudder_fd monitor --ros-args --params-file config/rudder_fd.yaml',
         f'{node_name}:',

@@ -43,7 +43,7 @@ model: $(STAMP)
 	for s in $(TRAIN_SCENARIOS); do \
 	    $(VENV)/bin/rudder-fd simulate --scenario $$s --duration 900 --seed 101 --out build/train/train_$$s || exit 1; \
 	done
-	$(VENV)/bin/rudder-fd train $(foreach s,$(TRAIN_SCENARIOS),--bag build/train/train_$(s)) \
+	$(VENV)/bin/rudder-fd train --vehicle sailfish210 $(foreach s,$(TRAIN_SCENARIOS),--bag build/train/train_$(s)) \
 	    --out models/sailfish210.pt --epochs 500
 
 # The README's evaluation (about an hour on 2 cores); docs/evaluation.md is its output.

@@ -13,24 +13,24 @@ rudder_fd_monitor:
     detector: "cusum"
     # frames of the AHRS and DVL messages: 'auto' (REP-103 unless the frame id ends in _ned / _frd), 'rep103' or 'ned' (one of: auto, rep103, ned)
     frame: "auto"
-    # AHRS input (sensor_msgs/msg/Imu)
-    ahrs_topic: "/ahrs/imu"
+    # AHRS input (sensor_msgs/msg/Imu); relative names resolve in the node's namespace
+    ahrs_topic: "ahrs/imu"
     # DVL input: body velocity over ground
-    dvl_topic: "/dvl/twist"
+    dvl_topic: "dvl/twist"
     # message type of dvl_topic (one of: geometry_msgs/msg/TwistWithCovarianceStamped, geometry_msgs/msg/TwistStamped, nav_msgs/msg/Odometry)
     dvl_type: "geometry_msgs/msg/TwistWithCovarianceStamped"
     # propeller shaft speed input (rad/s)
-    propeller_topic: "/thruster/state"
+    propeller_topic: "thruster/state"
     # message type of propeller_topic (one of: sensor_msgs/msg/JointState, std_msgs/msg/Float64MultiArray)
     propeller_type: "sensor_msgs/msg/JointState"
     # joint name of the propeller in a JointState
     propeller_joint: "propeller"
     # fin angle commands input (rad)
-    command_topic: "/rudder/command"
+    command_topic: "rudder/command"
     # message type of command_topic (one of: sensor_msgs/msg/JointState, std_msgs/msg/Float64MultiArray)
     command_type: "sensor_msgs/msg/JointState"
-    # fin servo currents input (A)
-    current_topic: "/rudder/current"
+    # fin servo currents input (A); "" if the vehicle has no fin current sensors (jam and blade off from the currents are then off)
+    current_topic: "rudder/current"
     # message type of current_topic (one of: sensor_msgs/msg/JointState, std_msgs/msg/Float64MultiArray)
     current_type: "sensor_msgs/msg/JointState"
     # JointState joint names of the top, bottom, port and starboard fins

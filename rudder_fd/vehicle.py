@@ -304,10 +304,12 @@ def vehicle_from_dict(data: Any, source: str, *, extra: Mapping[str, Collection[
         if key in data and not isinstance(data[key], str):
             errors.add(key, f'must be a string, got {data[key]!r}')
     sections: dict[str, Mapping[str, Any]] = {}
+    missing_sections: set[str] = set()
     for section, keys in SCHEMA.items():
         raw = data.get(section, {} if section == 'servo' else None)
         if raw is None:
             errors.add(section, f'missing section; keys: {", ".join(keys)}')
+            missing_sections.add(section)
             raw = {}
         elif not isinstance(raw, Mapping):
             errors.add(section, f'must be a mapping, got {raw!r}')
@@ -321,7 +323,8 @@ def vehicle_from_dict(data: Any, source: str, *, extra: Mapping[str, Collection[
 
     def need(section: str, key: str) -> Any:
         if key not in sections[section]:
-            errors.add(f'{section}.{key}', f'missing: {SCHEMA[section][key]}')
+            if section not in missing_sections:
+                errors.add(f'{section}.{key}', f'missing: {SCHEMA[section][key]}')
             return None
         return sections[section][key]
 
@@ -343,7 +346,7 @@ def vehicle_from_dict(data: Any, source: str, *, extra: Mapping[str, Collection[
                 errors.add('hull.cg_m', f'the centre of gravity must lie below the centre of buoyancy '
                                         f'(cg_m[2] > cb_m[2]) for roll to be restored; got GM = {gm:g} m')
                 gm = None
-    else:
+    elif 'hull' not in missing_sections:
         errors.add('hull.metacentric_height_m', f'missing: {SCHEMA["hull"]["metacentric_height_m"]}')
 
     fins = sections['fins']

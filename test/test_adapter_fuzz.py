@@ -154,7 +154,8 @@ def dvl_case(data, opts: ma.AdapterOptions, stamp: tuple[int, int], values, msg_
     twist.linear.x, twist.linear.y, twist.linear.z = v
     twist.angular.x, twist.angular.y, twist.angular.z = floats(data, 3, anything)   # not used
     bad = not finite(v)
-    sign = 1.0 if is_ned(opts.frame, frame_id, child) else -1.0
+    # an Odometry's twist is in its child frame (REP-105); a TwistStamped's in its header frame
+    sign = 1.0 if is_ned(opts.frame, child if msg_type == ma.ODOMETRY else frame_id) else -1.0
 
     def check(s) -> None:
         assert (s.u, s.v, s.w) == (v[0], sign * v[1], sign * v[2])

@@ -11,7 +11,8 @@ from rudder_fd.fins import Direction
 
 
 def test_table1_levels_and_actions():
-    assert LEVEL_OF == {FaultType.DEFLECTION: FaultLevel.SMALL, FaultType.BLADE_OFF: FaultLevel.MIDDLE,
+    assert LEVEL_OF == {FaultType.DEFLECTION: FaultLevel.SMALL, FaultType.LOSS_OF_EFFECTIVENESS: FaultLevel.SMALL,
+                        FaultType.BLADE_OFF: FaultLevel.MIDDLE,
                         FaultType.JAM: FaultLevel.LARGE}
     assert ACTION[FaultLevel.NORMAL] == 'continue to work'
     assert ACTION[FaultLevel.SMALL] == 'continue to work and wait for the emergent cooperation'

@@ -1,23 +1,118 @@
-"""``rudder-fd evaluate --quick`` end to end: the CI-sized benchmark writes its tables."""
+"""The benchmark: disjoint sets, strict scoring, Wilson intervals, and ``evaluate --quick`` end to end (resumable)."""
 from __future__ import annotations
 
 import json
 
+import pytest
+
 from rudder_fd.cli import main
+from rudder_fd.evaluation import scoring
+from rudder_fd.evaluation.suite import (CONFIGS, DEV_FAMILIES, FULL_PLANS, LOCKED_FAMILIES, TRAIN_SCENARIOS, Run,
+                                        fault_runs, healthy_runs, scenario_data, train_runs)
 
 
-def test_quick_evaluation_writes_results(tmp_path, capsys):
-    assert main(['evaluate', '--quick', '--work', str(tmp_path / 'work'), '--out', str(tmp_path / 'out'),
-                 '--workers', '1']) == 0
+def test_the_three_sets_are_disjoint_in_families_and_seeds():
+    assert not set(DEV_FAMILIES) & set(LOCKED_FAMILIES)
+    assert not (set(DEV_FAMILIES) | set(LOCKED_FAMILIES)) & set(TRAIN_SCENARIOS)
+    seeds = {name: {r.seed for r in fault_runs(name, FULL_PLANS[name]) + healthy_runs(name, FULL_PLANS[name])}
+             for name in ('dev', 'locked')}
+    seeds['train'] = {r.seed for r in train_runs()}
+    assert not seeds['dev'] & seeds['locked'] and not seeds['train'] & (seeds['dev'] | seeds['locked'])
+    locked = fault_runs('locked', FULL_PLANS['locked'])
+    assert {r.family for r in locked} == set(LOCKED_FAMILIES)
+    # at least 8 runs per fin and direction at 15 deg; random onsets
+    per_class: dict[str, int] = {}
+    for r in locked:
+        if r.degrees == 15.0:
+            per_class[r.fault.split('@')[0]] = per_class.get(r.fault.split('@')[0], 0) + 1
+    assert len(per_class) == 8 and min(per_class.values()) >= 8
+    assert len({r.fault.split('@')[1] for r in locked}) > 100
+    assert {r.kind for r in locked} == {'deflection', 'loss_of_effectiveness', 'jam', 'blade_off'}
+    hours = sum(r.duration_s for r in healthy_runs('locked', FULL_PLANS['locked'])) / 3600
+    assert hours >= 10.0
+
+
+def test_missions_are_reproducible_and_valid():
+    from rudder_fd.sim.scenario import scenario_from_dict
+
+    for family in (*DEV_FAMILIES, *LOCKED_FAMILIES):
+        run = Run('x', family, 7, 900.0)
+        for config in CONFIGS:
+            a, b = scenario_data(run, config), scenario_data(run, config)
+            assert a == b
+            sc = scenario_from_dict(a, 'x')
+            assert sc.roll_control is config.roll_control and sc.vehicle == config.vehicle
+            assert 1.5 <= sc.mission.speed_mps <= 2.5
+
+
+def test_wilson_interval():
+    lo, hi = scoring.wilson(8, 8)
+    assert hi == 1.0 and lo == pytest.approx(0.6756, abs=1e-3)
+    lo, hi = scoring.wilson(0, 10)
+    assert lo == 0.0 and hi == pytest.approx(0.2775, abs=1e-3)
+    lo, hi = scoring.wilson(50, 100)
+    assert lo == pytest.approx(0.4038, abs=1e-3) and hi == pytest.approx(0.5962, abs=1e-3)
+    lo, hi = scoring.poisson_rate_interval(0, 10.0)
+    assert lo == 0.0 and hi == pytest.approx(0.3689, abs=1e-3)
+
+
+def _event(kind, fin, t, direction=None, level='Small', action=None):
+    from rudder_fd.faults import ACTION, LEVEL_OF, FaultType
+
+    action = action or ACTION[LEVEL_OF[FaultType(kind)]]
+    return {'type': kind, 'fin': fin, 'direction': direction, 't_detect_s': t, 'action': action,
+            'offset_deg_est': None, 'level': level}
+
+
+def test_strict_scoring():
+    run = Run('r', 'dev_schedule', 1, 300.0, 'deflection', 'port:deflection:-10@200', 10.0)
+    truth = {'fin': 'port', 'type': 'deflection', 'onset_s': 200.0, 'offset_deg': -10.0, 'direction': 'down'}
+    ok = scoring.score_fault_run(run, truth, [_event('deflection', 'port', 202.0, 'down')], 200.0, 60.0)
+    assert ok['outcome'] == 'correct' and ok['delay_s'] == pytest.approx(2.0)
+    wrong_dir = scoring.score_fault_run(run, truth, [_event('deflection', 'port', 202.0, 'up')], 200.0, 60.0)
+    assert wrong_dir['outcome'] == 'wrong_fin_or_direction'
+    late = scoring.score_fault_run(run, truth, [_event('deflection', 'port', 261.0, 'down')], 200.0, 60.0)
+    assert late['outcome'] == 'missed'
+    # a wrong type first is wrong even if the right one follows: the action was wrong
+    blade = scoring.score_fault_run(run, truth, [_event('blade_off', 'port', 201.0),
+                                                 _event('deflection', 'port', 205.0, 'down')], 200.0, 60.0)
+    assert blade['outcome'] == 'wrong_action'
+    # an unresolved verdict names no type: the first named one decides
+    unresolved = {**_event('deflection', 'port', 201.0), 'type': 'unresolved'}
+    later = scoring.score_fault_run(run, truth, [unresolved, _event('deflection', 'port', 204.0, 'down')], 200.0, 60.0)
+    assert later['outcome'] == 'correct' and later['first_alarm_delay_s'] == pytest.approx(1.0)
+    # jam: delay from when it became observable; never observable -> left out
+    jam = Run('j', 'dev_schedule', 2, 400.0, 'jam', 'top:jam@200')
+    jtruth = {'fin': 'top', 'type': 'jam', 'onset_s': 200.0, 'jam_angle_deg': 1.0}
+    j = scoring.score_fault_run(jam, jtruth, [_event('jam', 'top', 251.0)], 250.0, 60.0)
+    assert j['outcome'] == 'correct' and j['delay_s'] == pytest.approx(1.0)
+    assert scoring.score_fault_run(jam, jtruth, [], None, 60.0)['outcome'] == 'not_observable'
+
+
+def test_observable_time():
+    import numpy as np
+
+    t = np.arange(0.0, 10.0, 0.1)
+    cmd = np.zeros((t.size, 4))
+    cmd[t >= 6.0, 0] = np.radians(4.0)
+    assert scoring.observable_time({'type': 'jam', 'fin': 'top', 'onset_s': 2.0, 'jam_angle_deg': 0.5}, t, cmd) == \
+        pytest.approx(6.0)
+    assert scoring.observable_time({'type': 'blade_off', 'fin': 'bottom', 'onset_s': 2.0}, t, cmd) is None
+
+
+def test_quick_evaluation_writes_results_and_resumes(tmp_path, capsys):
+    args = ['evaluate', '--quick', '--config', 'sailfish210', '--work', str(tmp_path / 'work'),
+            '--out', str(tmp_path / 'out'), '--workers', '2']
+    assert main(args) == 0
     results = json.loads((tmp_path / 'out' / 'evaluation.json').read_text())
-    assert set(results['table5']) == {'svd-lstm', 'lstm', 'rls'}
-    for method in results['table5'].values():
-        assert set(method) == {'pitch', 'roll', 'yaw_acc', 'yaw_rate'}
-        assert all(v['mae'] > 0 and v['rmse'] >= v['mae'] for v in method.values())
-    faults = results['faults']
-    assert faults['deflection 15 deg/cusum']['runs'] == 2
-    assert 'jam/cusum' in faults and 'blade_off/cusum' in faults
-    assert results['false_alarms']['svd-lstm/cusum']['hours'] > 0
-    assert len(results['paper_tables_6_7']) == 1
+    entry = results['sets']['dev']['configs']['sailfish210']
+    assert set(entry['table5']) == {'svd-lstm', 'rls'}
+    assert entry['faults']['deflection 15 deg']['runs'] == 8
+    assert {'jam', 'blade_off'} <= set(entry['faults'])
+    assert entry['false_alarms']['hours'] > 0
     md = (tmp_path / 'out' / 'evaluation.md').read_text()
-    assert "Table 5" in md and 'False alarms' in md
+    assert 'Table 5' in md and 'false alarms' in md and 'never to tune' in md
+    capsys.readouterr()
+    assert main(args) == 0          # everything cached: nothing is simulated or analyzed again
+    out = capsys.readouterr().out
+    assert 'to run' not in out

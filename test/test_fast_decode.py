@@ -298,17 +298,24 @@ def write_bag(path: Path, messages: list[tuple[str, int, bytes]], storage: str =
             writer.write(conns[stream], t_ns, raw)
 
 
+KIND_OF_STREAM = {'ahrs': 'ahrs', 'dvl': 'dvl', 'thruster': 'propeller', 'rudder_command': 'command',
+                  'rudder_current': 'current'}
+
+
 def reference_samples(bag) -> tuple[list, dict]:
-    adapt = {'ahrs': ma.imu_to_ahrs, 'dvl': ma.twist_to_dvl, 'thruster': ma.joint_state_to_propeller,
-             'rudder_command': ma.joint_state_to_fin_command, 'rudder_current': ma.joint_state_to_fin_current}
+    """The live node's path: deserialize every message, then the validating adapter."""
+    from msg_adapters.validate import TimeBase
+    from rudder_fd.bag.samples import default_inputs
+
+    adapters = default_inputs().adapters(TimeBase())
     stream_of = {DEFAULT_TOPICS[s]: s for s in STREAM_TYPES}
-    out, dropped = [], {}
+    out = []
     for message in bag.messages(list(stream_of)):
-        stream = stream_of[message.topic]
-        try:
-            out.append(adapt[stream](message.msg, time_origin_ns=bag.time_origin_ns))
-        except ma.AdapterError:
-            dropped[stream] = dropped.get(stream, 0) + 1
+        adapter = adapters[KIND_OF_STREAM[stream_of[message.topic]]]
+        sample = adapter.convert(message.msg, message.t_ns)
+        if sample is not None:
+            out.append(sample)
+    dropped = {k: sum(a.counters.dropped.values()) for k, a in adapters.items() if a.counters.dropped}
     return out, dropped
 
 
@@ -338,10 +345,10 @@ def test_bag_samples_match_the_reference_path(tmp_path: Path, storage: str) -> N
         got = list(samples)
     assert [bits(s) for s in got] == [bits(s) for s in want]
     assert dict(samples.dropped) == want_dropped
-    assert set(want_dropped) == {'rudder_command', 'rudder_current', 'thruster'}
+    assert set(want_dropped) == {'command', 'current', 'propeller'}
 
 
-def test_bag_samples_undecodable_message_is_still_a_bag_error(tmp_path: Path) -> None:
+def test_bag_samples_undecodable_message_is_dropped_and_counted(tmp_path: Path) -> None:
     h = header(ORIGIN // 10**9, 0, 'base_link')
     good = cdr(imu(h, [0.1] * 37), ma.IMU)
     messages = [('ahrs', ORIGIN, good), ('ahrs', ORIGIN + 1, good[:40])]
@@ -352,12 +359,16 @@ def test_bag_samples_undecodable_message_is_still_a_bag_error(tmp_path: Path) ->
     with open_bag(tmp_path / 'bag') as bag:
         with pytest.raises(BagError, match='Could not deserialize'):
             list(bag.messages())
-        with pytest.raises(BagError, match='Could not deserialize'):
-            list(BagSamples(bag))
+        samples = BagSamples(bag)
+        got = list(samples)       # a broken record is a counted drop, as live, not the end of the bag
+    assert sum(isinstance(s, AhrsSample) for s in got) == 1
+    assert samples.dropped_by_reason()['ahrs'] == {'malformed': 1}
 
 
 def test_bag_samples_missing_topic_is_named(tmp_path: Path) -> None:
+    from rudder_fd.params import input_options, settings_from
+
     write_bag(tmp_path / 'bag', [])
     with open_bag(tmp_path / 'bag') as bag:
-        with pytest.raises(BagError, match=r'/nope \(the AHRS'):
-            BagSamples(bag, topics={'ahrs': '/nope'})
+        with pytest.raises(BagError, match=r'/nope \(the AHRS, ahrs_topic'):
+            BagSamples(bag, input_options(settings_from({'ahrs_topic': '/nope'})))

@@ -28,12 +28,14 @@ VEHICLES = ('sailfish210', 'remus100')
 
 
 def _x_layout(vehicle):
-    return dataclasses.replace(vehicle, fins=dataclasses.replace(vehicle.fins, layout='x'))
+    return dataclasses.replace(vehicle, fins=dataclasses.replace(vehicle.fins, layout='x'),
+                               detection=dataclasses.replace(vehicle.detection, fins=dataclasses.replace(
+                                   vehicle.detection.fins, layout='x')))
 
 
 @pytest.mark.parametrize('name', VEHICLES)
 def test_cross_polarity_is_design_table(name):
-    assert polarity_table(load_vehicle(name)) == DESIGN_TABLE
+    assert polarity_table(load_vehicle(name).detection) == DESIGN_TABLE
 
 
 @pytest.mark.parametrize('name', VEHICLES)
@@ -42,14 +44,14 @@ def test_polarity_matches_the_plant(name, layout):
     vehicle = load_vehicle(name)
     if layout == 'x':
         vehicle = _x_layout(vehicle)
-    table = polarity_table(vehicle)
+    table = polarity_table(vehicle.detection)
     for row in fault_moment_table(vehicle):
         sign = 1 if row.offset_deg > 0 else -1
         assert table[(row.fin, sign)] == tuple(SIGN[s] for s in row.signs()), (row.fin, sign)
 
 
 def test_x_layout_polarity_is_geometrically_sensible():
-    table = polarity_table(_x_layout(load_vehicle('sailfish210')))
+    table = polarity_table(_x_layout(load_vehicle('sailfish210')).detection)
     assert len(set(table.values())) == 8  # every class distinguishable
     for fin in FINS:
         plus, minus = table[(fin, 1)], table[(fin, -1)]
@@ -60,7 +62,7 @@ def test_x_layout_polarity_is_geometrically_sensible():
     # starboard (N +)
     assert table[('top', 1)][1:] == (-1, 1)
     # the roll sign of a + deflection is the cross layout's for the same fin
-    cross = polarity_table(load_vehicle('sailfish210'))
+    cross = polarity_table(load_vehicle('sailfish210').detection)
     for fin in FINS:
         assert table[(fin, 1)][0] == cross[(fin, 1)][0]
 
@@ -68,7 +70,7 @@ def test_x_layout_polarity_is_geometrically_sensible():
 def test_moment_per_rad_matches_the_plant_at_small_angle():
     vehicle = load_vehicle('sailfish210')
     rows = {(r.fin, r.offset_deg): r for r in fault_moment_table(vehicle, speed_mps=2.0, offset_deg=1.0)}
-    mpr = moment_per_rad(vehicle, 2.0)
+    mpr = moment_per_rad(vehicle.detection, 2.0)
     for i, fin in enumerate(FINS):
         r = rows[(fin, 1.0)]
         main = 2 if fin in ('top', 'bottom') else 1
@@ -78,7 +80,7 @@ def test_moment_per_rad_matches_the_plant_at_small_angle():
 
 @pytest.mark.parametrize('seed, key', list(enumerate(sorted(DESIGN_TABLE))))
 def test_isolate_picks_each_class_from_its_noisy_pattern(seed, key):
-    table = polarity_table(load_vehicle('sailfish210'))
+    table = polarity_table(load_vehicle('sailfish210').detection)
     rng = np.random.default_rng(seed)
     expected = np.array(table[key], dtype=float)
     for scale in ([3.0, 3.0, 3.0], [8.0, 2.0, 2.0], [2.0, 6.0, 6.0]):
@@ -92,7 +94,7 @@ def test_isolate_picks_each_class_from_its_noisy_pattern(seed, key):
 
 
 def test_isolate_accepts_mappings_and_refuses_insignificant_residuals():
-    table = polarity_table(load_vehicle('sailfish210'))
+    table = polarity_table(load_vehicle('sailfish210').detection)
     iso = isolate({'roll': -4.0, 'pitch': -3.0, 'yaw': 0.2, 'yaw_acc': 9.0}, table)
     assert (iso.fin, iso.direction) == ('starboard', Direction.DOWN)
     assert iso.score == pytest.approx(7.0)
@@ -103,7 +105,7 @@ def test_isolate_accepts_mappings_and_refuses_insignificant_residuals():
 
 
 def test_isolate_penalizes_residual_on_channels_a_fin_does_not_move():
-    table = polarity_table(load_vehicle('sailfish210'))
+    table = polarity_table(load_vehicle('sailfish210').detection)
     # roll - and a big yaw -: bottom - (K-, N-) explains it; starboard - (K-, M-) does not
     iso = isolate(np.array([-3.0, 0.0, -3.0]), table)
     assert (iso.fin, iso.direction) == ('bottom', Direction.PORT)
@@ -123,7 +125,7 @@ def test_closed_loop_residual_signs_equal_the_moment_polarity():
     (pitch, roll angles simulated; yaw rate by Eq. 21 over a 2 s window anchored on the measured
     rate). Each class's added moment must show up in the residuals with the table's signs.
     """
-    vehicle = load_vehicle('sailfish210')
+    vehicle = load_vehicle('sailfish210').detection
     table = polarity_table(vehicle)
     mpr = moment_per_rad(vehicle, 2.0)
     inertia = np.array([0.5, 40.0, 40.0])
@@ -171,18 +173,23 @@ def test_offset_estimate_from_the_roll_residual_on_the_simulator(spec):
     late = healthy[:, 0] > 60.0
     roll_residual = float(np.mean(faulty[late, 1] - healthy[late, 1]))
     fin, offset = spec.split(':')[0], float(spec.split(':')[2].split('@')[0])
-    est = estimate_offset_deg(roll_residual, float(np.mean(faulty[late, 3])), fin, vehicle,
+    est = estimate_offset_deg(roll_residual, float(np.mean(faulty[late, 3])), fin, vehicle.detection,
                               pitch_rad=float(np.mean(faulty[late, 2])))
+    # linear lift: the plant's soft stall makes a 15 deg offset come out somewhat low
     assert est == pytest.approx(offset, rel=0.15)
-    linear = estimate_offset_deg(roll_residual, 2.0, fin, vehicle, stall_correction=False)
-    assert abs(linear) < abs(est)  # the soft stall makes the linear estimate low
+    assert abs(est) < abs(offset)
 
 
 def test_offset_estimate_validates():
-    vehicle = load_vehicle('sailfish210')
+    vehicle = load_vehicle('sailfish210').detection
     with pytest.raises(ValueError, match='speed must be > 0'):
         estimate_offset_deg(0.1, 0.0, 'top', vehicle)
     with pytest.raises(ValueError, match='unknown fin'):
         estimate_offset_deg(0.1, 2.0, 'left', vehicle)
     big = estimate_offset_deg(1.5, 2.0, 'starboard', vehicle)
     assert big == pytest.approx(vehicle.fins.max_deg)
+    # without fin area and lift slope the offset is unknown, not guessed
+    no_lift = dataclasses.replace(vehicle, fins=dataclasses.replace(vehicle.fins, area_m2=None,
+                                                                    lift_slope_per_rad=None))
+    assert estimate_offset_deg(0.05, 2.0, 'top', no_lift) is None
+    assert moment_per_rad(no_lift, 2.0) is None

@@ -242,7 +242,10 @@ def test_twist_stamped_and_odometry_accepted() -> None:
     assert ma.twist_to_dvl(stamped) == DvlSample(1.0, 1.0, -0.5, -0.25)
     odom = ma.truth_to_odometry(TruthSample(2.0, 0, 0, 0, 0, 0, 0, 1.5, 0.1, 0.2, 0, 0, 0, (0.0,) * 4))
     assert ma.twist_to_dvl(odom) == DvlSample(2.0, 1.5, 0.1, 0.2)
+    # an Odometry's twist is in its child frame (REP-105): the header frame does not decide
     odom.header.frame_id = 'odom_ned'
+    assert ma.twist_to_dvl(odom).v == 0.1
+    odom.child_frame_id = 'base_link_frd'
     assert ma.twist_to_dvl(odom).v == -0.1
 
 

@@ -23,7 +23,7 @@ def trained(tmp_path_factory):
                      '--out', str(root / name)]) == 0
     assert main(['simulate', '--scenario', 'healthy_survey', '--duration', '200', '--seed', '13',
                  '--fault', 'starboard:deflection:-15@100', '--out', str(root / 'fault')]) == 0
-    assert main(['train', '--bag', str(root / 'h1'), '--bag', str(root / 'h2'), '--out',
+    assert main(['train', '--vehicle', 'sailfish210', '--bag', str(root / 'h1'), '--bag', str(root / 'h2'), '--out',
                  str(root / 'model.pt'), '--epochs', '30', '--quiet']) == 0
     return root
 
@@ -38,7 +38,7 @@ def test_core_imports_no_rclpy():
 
 def test_train_writes_model_and_metadata(trained, capsys):
     meta = json.loads((trained / 'model.json').read_text())
-    assert meta['method'] == 'svd-lstm' and meta['vehicle'] == 'sailfish210' and meta['rate_hz'] == 10.0
+    assert meta['method'] == 'svd-lstm' and meta['vehicle']['name'] == 'sailfish210' and meta['rate_hz'] == 10.0
     assert len(meta['feature_names']) == 27 and meta['target_names'] == ['pitch', 'roll', 'yaw_acc']
     calib = meta['threshold']
     assert len(calib['sigma']) == 4 and all(s > 0 for s in calib['sigma'])

@@ -284,7 +284,7 @@ BAD_FILES = [
     ('loss on a deflection', MINIMAL + 'faults: [{fin: top, type: deflection, onset_s: 6, offset_deg: 5, loss: 1}]\n',
      r'faults\[0\]\.loss: only a loss_of_effectiveness fault has a loss'),
     ('unknown fault type', MINIMAL + 'faults: [{fin: top, type: stuck, onset_s: 60}]\n',
-     r"faults\[0\]\.type: unknown fault type 'stuck'; fault types are deflection, blade_off, jam, "),
+     r"faults\[0\]\.type: unknown fault type 'stuck'; fault types are deflection, loss_of_effectiveness, "),
     ('faults not a list', MINIMAL + 'faults: {fin: top}\n', r'faults: must be a list of faults, got a mapping'),
     ('fault not a mapping', MINIMAL + 'faults: [top]\n', r'faults\[0\]: must be a mapping'),
     ('bad topic name', MINIMAL + "topics: {dvl: '/dvl//twist'}\n",

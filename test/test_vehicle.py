@@ -41,8 +41,8 @@ def _raw(name='sailfish210'):
 
 @pytest.mark.parametrize('edit, match', [
     (lambda d: d['fins'].update(layout='star'), r'fins\.layout: must be one of cross, x'),
-    (lambda d: d['fins'].update(max_deg=90), r'fins\.max_deg: must be in \(0, 60\]'),
-    (lambda d: d['fins'].update(x_m=0.5), r'fins\.x_m: fins must sit aft'),
+    (lambda d: d['fins'].update(max_deg=90), r'fins\.max_deg: must be <= 60'),
+    (lambda d: d['fins'].update(x_m=0.5), r'fins\.x_m: must be < 0, got 0.5 \(fins sit aft'),
     (lambda d: d['hull'].update(mass_kg=-1), r'hull\.mass_kg: must be > 0'),
     (lambda d: d['hull'].update(mass_kg='heavy'), r"hull\.mass_kg: must be a number, got 'heavy'"),
     (lambda d: d['hull'].update(mass_kg=float('nan')), r'hull\.mass_kg: must be finite'),

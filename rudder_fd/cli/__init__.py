@@ -30,6 +30,7 @@ COMMANDS: tuple[str, ...] = ('simulate', 'info', 'vehicle', 'train', 'analyze', 
 
 EXIT_USAGE = 2  # bad arguments or a RudderFdError, as argparse uses for usage errors
 EXIT_INTERRUPTED = 130  # 128 + SIGINT
+EXIT_BROKEN_PIPE = 141  # 128 + SIGPIPE, as a shell reports a tool killed by it
 
 DESCRIPTION = """\
 rudder_fd watches an AUV's sensor stream and tells which of its four fins (top, bottom,
@@ -107,6 +108,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_USAGE
     except KeyboardInterrupt:
         return EXIT_INTERRUPTED
+    except BrokenPipeError:
+        # the reader went away (`rudder-fd info BAG | head`): stop quietly, as a Unix tool does
+        import os
+
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return EXIT_BROKEN_PIPE
 
 
 if __name__ == '__main__':

@@ -12,6 +12,7 @@ examples:
   rudder-fd simulate --duration 600 --seed 2 --fault starboard:deflection:-15@300 --out bags/stbd_down
   rudder-fd simulate --scenario jam_top --seed 3 --out bags/jam_top --storage sqlite3
   rudder-fd simulate --scenario my_mission.yaml --fault top:jam@60 --fault port:blade_off@90 --out bags/two
+  rudder-fd simulate --scenario healthy_turns --roll-control on --seed 4 --out bags/turns_roll
 
 fault specs (--fault FIN:TYPE[:VALUE]@ONSET_S, repeatable):
   FIN    top | bottom | port | starboard
@@ -48,6 +49,9 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
                    help='add a fault (repeatable), e.g. starboard:deflection:-15@120')
     p.add_argument('--vehicle', metavar='NAME_OR_YAML',
                    help="vehicle preset (sailfish210, remus100) or file; default: the scenario's")
+    p.add_argument('--roll-control', choices=('on', 'off'),
+                   help="switch the autopilot's PD roll loop (differential fin commands); default: the "
+                        "scenario's, else the vehicle file's")
     p.add_argument('--force', action='store_true', help='replace BAG_DIR if it exists')
     p.add_argument('--list', action='store_true', help='list the scenario library and exit')
     return p
@@ -73,6 +77,8 @@ def run(args: argparse.Namespace) -> int:
         scenario = scenario.with_duration(args.duration)
     if args.fault:
         scenario = scenario.with_faults([sc.parse_fault(spec) for spec in args.fault])
+    if args.roll_control is not None:
+        scenario = scenario.with_roll_control(args.roll_control == 'on')
     vehicle = load_vehicle(args.vehicle if args.vehicle else scenario.vehicle)
     summary = simulate_to_bag(scenario, args.seed, args.out, storage=args.storage,
                               overwrite=args.force, vehicle=vehicle)

@@ -1,18 +1,27 @@
-"""``rudder-fd vehicle``: a vehicle model's key figures, its fault-moment table and turning circle."""
+"""``rudder-fd vehicle``: detection vehicle files (template, check) and the simulator's plant figures."""
 from __future__ import annotations
 
 import argparse
+import sys
 
 EPILOG = """\
 examples:
-  rudder-fd vehicle                         the default sailfish210
-  rudder-fd vehicle remus100 --speed 1.5
-  rudder-fd vehicle my_auv.yaml --offset 10 --turn 20
+  rudder-fd vehicle template > my_auv.yaml        a commented detection vehicle file to edit
+  rudder-fd vehicle template sailfish210          the detection part of a shipped vehicle
+  rudder-fd vehicle check my_auv.yaml             validate one: every problem, one line each
+  rudder-fd vehicle show remus100 --speed 1.5     plant figures, Table 4, turning circle
+  rudder-fd vehicle sailfish210                   the same as 'show sailfish210'
 
-The fault-moment table is our version of the paper's Table 4: the roll (fK), pitch (fM)
-and yaw (fN) moment a fin offset adds in straight, level cruise, evaluated on the plant.
-Signs: vertical fins + = trailing edge to starboard, horizontal fins + = trailing edge up.
+A detection vehicle file is what the fault monitor knows of a vehicle (fin layout and
+positions, mass and metacentric height, optional fin lift and stall current, sensor
+accuracies, whether the autopilot holds roll); 'rudder-fd train --vehicle FILE' stores it in
+the model. 'show' evaluates a simulator plant file (a detection file plus hydrodynamics): the
+fault-moment table is our version of the paper's Table 4, the roll (fK), pitch (fM) and yaw
+(fN) moment a fin offset adds in straight, level cruise. Signs: vertical fins + = trailing
+edge to starboard, horizontal fins + = trailing edge up.
 """
+
+ACTIONS = ('show', 'template', 'check')
 
 
 def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -22,8 +31,11 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
         description='Load a vehicle file and print what follows from it: cruise figures, the '
                     'fault-moment table and the turning circle.',
         epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument('vehicle', nargs='?', default='sailfish210', metavar='NAME_OR_YAML',
-                   help='preset (sailfish210, remus100) or vehicle .yaml (default: %(default)s)')
+    p.add_argument('action', nargs='?', default='show', metavar='ACTION',
+                   help='show (default), template or check; a vehicle name here means show')
+    p.add_argument('vehicle', nargs='?', default=None, metavar='NAME_OR_YAML',
+                   help='preset (sailfish210, remus100) or .yaml; show: default sailfish210; template: '
+                        'optional; check: required')
     p.add_argument('--speed', type=float, metavar='M/S', help='cruise speed (default: the vehicle\'s)')
     p.add_argument('--offset', type=float, default=15.0, metavar='DEG',
                    help='fin offset of the fault-moment table (default: %(default)s)')
@@ -33,7 +45,53 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Print the vehicle summary."""
+    """Dispatch to show, template or check."""
+    from rudder_fd.errors import VehicleError
+
+    action, name = args.action, args.vehicle
+    if action not in ACTIONS:
+        if name is not None:
+            raise VehicleError(f'unknown action {action!r}; actions are {", ".join(ACTIONS)}')
+        action, name = 'show', action
+    if action == 'template':
+        return _template(name)
+    if action == 'check':
+        if name is None:
+            raise VehicleError('vehicle check: give the file to check')
+        return _check(name)
+    args.vehicle = name or 'sailfish210'
+    return _show(args)
+
+
+def _template(name: str | None) -> int:
+    from rudder_fd.vehicle import load_vehicle, template
+
+    sys.stdout.write(template(None if name is None else load_vehicle(name)))
+    return 0
+
+
+def _check(path: str) -> int:
+    from rudder_fd.errors import VehicleError
+    from rudder_fd.vehicle import load_vehicle
+
+    try:
+        v = load_vehicle(path)
+    except VehicleError as exc:
+        for line in exc.errors:
+            print(f'ERROR: {path}: {line}', file=sys.stderr)
+        return 2
+    lift = (f'fin lift {v.fin_lift_coefficient():.2f} kg/m (offset estimates in deg)' if v.has_lift
+            else 'no fin area / lift slope: offset estimates unknown')
+    stall = (f'stall current {v.stall_current_a:g} A' if v.stall_current_a is not None
+             else 'no stall current: the jam level is fitted from the healthy bags')
+    print(f'{path}: ok: {v.name}, {v.fins.layout} fins, limit {v.fins.max_deg:g} deg; roll restoring W GM = '
+          f'{v.hull.restoring_nm_per_rad:.2f} N m/rad; {lift}; {stall}; autopilot '
+          f'{"holds" if v.controls_roll else "does not hold"} roll')
+    return 0
+
+
+def _show(args: argparse.Namespace) -> int:
+    """Print the plant summary."""
     from rudder_fd.errors import VehicleError
     from rudder_fd.sim.autopilot import cruise_shaft_speed
     from rudder_fd.sim.checks import cruise_speed, fault_moment_table, format_fault_moment_table, turning_circle

@@ -671,6 +671,10 @@ class Scenario:
         """The scenario with ``faults`` appended (e.g. from ``--fault``); all faults checked again."""
         return self._replace(faults=self.faults + tuple(faults))
 
+    def with_roll_control(self, on: bool | None) -> Scenario:
+        """The scenario with the autopilot's roll loop switched on / off (None: the vehicle file's)."""
+        return self._replace(roll_control=on)
+
     def _replace(self, **changes: Any) -> Scenario:
         try:
             return dataclasses.replace(self, **changes)

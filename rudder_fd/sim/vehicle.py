@@ -302,6 +302,10 @@ def vehicle_from_dict(data: Any, source: str) -> Vehicle:
         if not isinstance(raw, dict):
             raise fail(section, 'missing section (a mapping)')
         names = {f.name: f for f in fields(cls)}
+        if own[section] == '*':          # the plant's alone: nobody else reports its unknown keys
+            for key in raw:
+                if key not in names:
+                    raise fail(f'{section}.{key}', f'unknown key; known keys are {", ".join(names)}')
         values: dict[str, Any] = {}
         for name, f in names.items():
             if name not in raw:

@@ -195,10 +195,16 @@ def _predict_normalized(model: WindowLSTM, data: _Windows, chunk: int = 4096) ->
 
 
 def _stderr_progress(report: EpochReport) -> None:
-    line = (f'\repoch {report.epoch:>4d}/{report.epochs}  train {report.train_loss:.4f}  '
+    """A progress bar on a terminal; on a file or pipe a plain line every 10 % (no carriage returns)."""
+    line = (f'epoch {report.epoch:>4d}/{report.epochs}  train {report.train_loss:.4f}  '
             f'val {report.val_loss:.4f}  best @{report.best_epoch}  {report.elapsed_s:6.1f} s')
-    end = '\n' if report.epoch == report.epochs else ''
-    sys.stderr.write(line + end)
+    last = report.epoch == report.epochs
+    if sys.stderr.isatty():
+        sys.stderr.write('\r' + line + ('\n' if last else ''))
+    elif last or report.epoch == 1 or report.epoch % max(1, report.epochs // 10) == 0:
+        sys.stderr.write(line + '\n')
+    else:
+        return
     sys.stderr.flush()
 
 

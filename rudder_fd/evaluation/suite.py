@@ -1,0 +1,265 @@
+"""What the benchmark flies: vehicle variants, three disjoint sets of missions, and the fault runs.
+
+Three sets, disjoint in mission families and in seeds (DESIGN.md, "How results are counted"):
+
+* **train** -- the healthy missions a model is fitted on: the scenario library's healthy
+  missions (``rudder-fd simulate --list``), seed :data:`TRAIN_SEED`;
+* **dev** -- the development set, for tuning: :data:`DEV_FAMILIES`, seeds from
+  :data:`DEV_SEED`;
+* **locked** -- the locked test set, run to report and never to tune: :data:`LOCKED_FAMILIES`
+  (other routes, speeds 1.5-2.5 m/s, depths, sea states and currents), seeds from
+  :data:`LOCKED_SEED`. When a change is made because of a locked result, the set is spent:
+  draw a new one (change :data:`LOCKED_SEED` and the families) and say so in docs/evaluation.md.
+
+Every mission is generated from its family and seed, so a run is reproducible and the cache
+can key on them. Each vehicle variant (:data:`CONFIGS`: both presets, roll control off and
+on) gets its own model, trained on its own healthy missions.
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, Final
+
+import numpy as np
+
+from rudder_fd.fins import FINS
+
+TRAIN_SEED: Final[int] = 101
+DEV_SEED: Final[int] = 10_000
+LOCKED_SEED: Final[int] = 50_000
+
+TRAIN_SCENARIOS: Final[tuple[str, ...]] = ('healthy_survey', 'healthy_turns', 'healthy_zigzag',
+                                           'healthy_depth_changes', 'healthy_rough', 'healthy_combined')
+TRAIN_DURATION_S: Final[float] = 900.0
+
+WINDOW_S: Final[float] = 60.0
+"""A diagnosis counts only within this long after the onset (deflection) or after the fault
+becomes observable (jam, blade off)."""
+
+
+@dataclass(frozen=True)
+class Config:
+    """A vehicle variant: plant preset and whether its autopilot holds roll."""
+
+    name: str
+    vehicle: str
+    roll_control: bool
+
+
+CONFIGS: Final[tuple[Config, ...]] = (
+    Config('sailfish210', 'sailfish210', False),
+    Config('sailfish210_roll', 'sailfish210', True),
+    Config('remus100', 'remus100', False),
+    Config('remus100_roll', 'remus100', True),
+)
+CONFIG_BY_NAME: Final[dict[str, Config]] = {c.name: c for c in CONFIGS}
+
+
+@dataclass(frozen=True)
+class Run:
+    """One simulated mission of the benchmark.
+
+    label : unique within its set and config
+    family : mission family (a library scenario name for the training set)
+    seed : seed of the mission draw and of the simulation
+    duration_s : length (s)
+    kind : 'healthy', 'deflection', 'loss_of_effectiveness', 'jam' or 'blade_off'
+    fault : the ``--fault`` spec, or None
+    degrees : deflection size (deg), or None
+    """
+
+    label: str
+    family: str
+    seed: int
+    duration_s: float
+    kind: str = 'healthy'
+    fault: str | None = None
+    degrees: float | None = None
+
+
+# -- mission families ----------------------------------------------------------------------------
+
+def _environment(rng: np.random.Generator, current: tuple[float, float], hs: tuple[float, float]) -> dict[str, Any]:
+    return {'current': {'speed_mps': round(float(rng.uniform(*current)), 3),
+                        'direction_deg': round(float(rng.uniform(0, 360)), 1),
+                        'variation_mps': 0.05, 'period_s': round(float(rng.uniform(400, 1200)))},
+            'waves': {'significant_height_m': round(float(rng.uniform(*hs)), 2),
+                      'peak_period_s': round(float(rng.uniform(5, 10)), 1),
+                      'direction_deg': round(float(rng.uniform(0, 360)), 1)}}
+
+
+def _schedule(rng: np.random.Generator, duration: float, *, gap: tuple[float, float], turn: tuple[float, float],
+              depth: tuple[float, float], speed: tuple[float, float], p_depth: float, p_speed: float,
+              first: float) -> dict[str, Any]:
+    heading = float(rng.uniform(0, 360))
+    d0, s0 = float(rng.uniform(*depth)), float(rng.uniform(*speed))
+    points = [{'t_s': 0.0, 'depth_m': round(d0, 1), 'heading_deg': round(heading, 1), 'speed_mps': round(s0, 2)}]
+    t = first
+    while t < duration:
+        heading = (heading + float(rng.choice((-1, 1))) * float(rng.uniform(*turn))) % 360
+        p = {'t_s': round(t, 1), 'heading_deg': round(heading, 1)}
+        if rng.random() < p_depth:
+            p['depth_m'] = round(float(rng.uniform(*depth)), 1)
+        if rng.random() < p_speed:
+            p['speed_mps'] = round(float(rng.uniform(*speed)), 2)
+        points.append(p)
+        t += float(rng.uniform(*gap))
+    return {'kind': 'schedule', 'speed_mps': round(s0, 2), 'depth_m': round(d0, 1),
+            'heading_deg': points[0]['heading_deg'], 'schedule': points}
+
+
+def _dev_schedule(rng, duration):
+    return (_schedule(rng, duration, gap=(60, 150), turn=(30, 120), depth=(6, 25), speed=(1.6, 2.4),
+                      p_depth=0.5, p_speed=0.3, first=float(rng.uniform(60, 120))),
+            _environment(rng, (0.0, 0.3), (0.0, 1.5)))
+
+
+def _dev_lawnmower(rng, duration):
+    speed = round(float(rng.uniform(1.6, 2.4)), 2)
+    mission = {'kind': 'lawnmower', 'speed_mps': speed, 'depth_m': round(float(rng.uniform(6, 25)), 1),
+               'heading_deg': round(float(rng.uniform(0, 360)), 1),
+               'leg_length_m': round(float(rng.uniform(150, 400))), 'spacing_m': round(float(rng.uniform(30, 60))),
+               'legs': 8}
+    return mission, _environment(rng, (0.0, 0.3), (0.0, 1.5))
+
+
+def _locked_waypoints(rng, duration):
+    speed = round(float(rng.uniform(1.5, 2.5)), 2)
+    north = east = 0.0
+    heading = float(rng.uniform(0, 2 * math.pi))
+    points = []
+    reach = speed * duration * 1.3
+    travelled = 0.0
+    while travelled < reach:
+        heading += float(rng.uniform(-2.2, 2.2))
+        leg = float(rng.uniform(120, 450))
+        north += leg * math.cos(heading)
+        east += leg * math.sin(heading)
+        travelled += leg
+        points.append({'north_m': round(north, 1), 'east_m': round(east, 1),
+                       'depth_m': round(float(rng.uniform(4, 40)), 1)})
+    mission = {'kind': 'waypoints', 'speed_mps': speed, 'depth_m': points[0]['depth_m'],
+               'heading_deg': round(math.degrees(float(np.arctan2(points[0]['east_m'], points[0]['north_m']))) % 360, 1),
+               'waypoints': points}
+    return mission, _environment(rng, (0.0, 0.4), (0.0, 2.0))
+
+
+def _locked_zigzag(rng, duration):
+    speed = round(float(rng.uniform(1.5, 2.5)), 2)
+    mission = {'kind': 'lawnmower', 'speed_mps': speed, 'depth_m': round(float(rng.uniform(4, 40)), 1),
+               'heading_deg': round(float(rng.uniform(0, 360)), 1),
+               'leg_length_m': round(float(rng.uniform(500, 1500))), 'spacing_m': round(float(rng.uniform(50, 150))),
+               'legs': 4,
+               'zigzag': {'amplitude_deg': round(float(rng.uniform(10, 30)), 1),
+                          'period_s': round(float(rng.uniform(40, 120)))}}
+    return mission, _environment(rng, (0.0, 0.4), (0.0, 2.0))
+
+
+def _locked_rough(rng, duration):
+    return (_schedule(rng, duration, gap=(40, 120), turn=(20, 160), depth=(4, 40), speed=(1.5, 2.5),
+                      p_depth=0.7, p_speed=0.5, first=float(rng.uniform(40, 100))),
+            _environment(rng, (0.1, 0.4), (1.0, 2.5)))
+
+
+Family = Callable[[np.random.Generator, float], tuple[dict[str, Any], dict[str, Any]]]
+
+DEV_FAMILIES: Final[dict[str, Family]] = {'dev_schedule': _dev_schedule, 'dev_lawnmower': _dev_lawnmower}
+LOCKED_FAMILIES: Final[dict[str, Family]] = {'locked_waypoints': _locked_waypoints, 'locked_zigzag': _locked_zigzag,
+                                             'locked_rough': _locked_rough}
+FAMILIES: Final[dict[str, Family]] = {**DEV_FAMILIES, **LOCKED_FAMILIES}
+
+
+def scenario_data(run: Run, config: Config) -> dict[str, Any]:
+    """The scenario (``scenario_from_dict`` form) of ``run`` on ``config``: deterministic in family and seed."""
+    if run.family not in FAMILIES:
+        raise ValueError(f'unknown mission family {run.family!r}')
+    rng = np.random.default_rng([run.seed, 7])
+    mission, environment = FAMILIES[run.family](rng, run.duration_s)
+    data: dict[str, Any] = {'name': f'{run.family}_{run.seed}', 'description': f'{run.family}, seed {run.seed}',
+                            'vehicle': config.vehicle, 'duration_s': run.duration_s,
+                            'start_depth_m': mission['depth_m'], 'roll_control': config.roll_control,
+                            'mission': mission, 'environment': environment}
+    if run.fault is not None:
+        from rudder_fd.sim.scenario import parse_fault
+
+        data['faults'] = [parse_fault(run.fault).to_dict()]
+    return data
+
+
+# -- the sets --------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class SetPlan:
+    """How many runs a set has of each kind (per vehicle variant)."""
+
+    deflection: tuple[tuple[float, int], ...]     # (degrees, runs per fin and direction)
+    loss: int                                      # loss-of-effectiveness runs per fin
+    jam: int                                       # per fin
+    blade_off: int                                 # per fin
+    healthy_runs: int
+    healthy_duration_s: float
+
+
+FULL_PLANS: Final[dict[str, SetPlan]] = {
+    'dev': SetPlan(((15.0, 3), (10.0, 2), (5.0, 2)), 2, 3, 3, 4, 1800.0),
+    'locked': SetPlan(((15.0, 8), (10.0, 4), (5.0, 4)), 4, 6, 6, 10, 3600.0),
+}
+QUICK_PLANS: Final[dict[str, SetPlan]] = {
+    'dev': SetPlan(((15.0, 1),), 0, 1, 1, 1, 600.0),
+    'locked': SetPlan(((15.0, 1),), 0, 1, 1, 1, 600.0),
+}
+
+ONSET_RANGE_S: Final[tuple[float, float]] = (150.0, 300.0)
+"""Fault onsets are drawn uniformly in this range (s after the start): past the warm-up, at
+random phases of the mission, so some fall in turns and depth changes."""
+AFTER_ONSET_S: Final[dict[str, float]] = {'deflection': WINDOW_S + 20.0, 'loss_of_effectiveness': 120.0,
+                                          'jam': 180.0, 'blade_off': 180.0}
+"""How long a fault run goes on after its onset (s)."""
+
+
+def fault_runs(set_name: str, plan: SetPlan, fins: tuple[str, ...] = FINS) -> list[Run]:
+    """The fault runs of a set: every fin and direction, sizes, types, random onsets and families."""
+    base = DEV_SEED if set_name == 'dev' else LOCKED_SEED
+    families = list(DEV_FAMILIES if set_name == 'dev' else LOCKED_FAMILIES)
+    rng = np.random.default_rng([base, 1])
+    runs: list[Run] = []
+    seed = base + 1000
+
+    def add(kind: str, fault: str, label: str, degrees: float | None = None) -> None:
+        nonlocal seed
+        seed += 1
+        onset = round(float(rng.uniform(*ONSET_RANGE_S)), 1)
+        family = families[len(runs) % len(families)]
+        runs.append(Run(label, family, seed, onset + AFTER_ONSET_S[kind], kind, fault.replace('@', f'@{onset:g}'),
+                        degrees))
+
+    for degrees, n in plan.deflection:
+        for k in range(n):
+            for fin in fins:
+                for sign in (1, -1):
+                    add('deflection', f'{fin}:deflection:{sign * degrees:g}@',
+                        f'defl{degrees:g}_{fin}_{"p" if sign > 0 else "m"}_{k}', degrees)
+    for k in range(plan.loss):
+        for fin in fins:
+            add('loss_of_effectiveness', f'{fin}:loss_of_effectiveness:0.5@', f'loe_{fin}_{k}')
+    for kind, n in (('jam', plan.jam), ('blade_off', plan.blade_off)):
+        for k in range(n):
+            for fin in fins:
+                add(kind, f'{fin}:{kind}@', f'{kind}_{fin}_{k}')
+    return runs
+
+
+def healthy_runs(set_name: str, plan: SetPlan) -> list[Run]:
+    """The healthy missions false alarms are counted on."""
+    base = DEV_SEED if set_name == 'dev' else LOCKED_SEED
+    families = list(DEV_FAMILIES if set_name == 'dev' else LOCKED_FAMILIES)
+    return [Run(f'healthy_{k}', families[k % len(families)], base + k, plan.healthy_duration_s)
+            for k in range(plan.healthy_runs)]
+
+
+def train_runs(quick: bool = False) -> list[Run]:
+    """The training missions (library scenarios); quick: two short ones."""
+    names = TRAIN_SCENARIOS[:2] if quick else TRAIN_SCENARIOS
+    return [Run(f'train_{name}', name, TRAIN_SEED, 600.0 if quick else TRAIN_DURATION_S) for name in names]

@@ -111,7 +111,8 @@ def test_progress_callback_and_stderr(segments, capsys):
     assert all(r.epochs == 2 and np.isfinite(r.val_loss) for r in seen)
     train_lstm(segments, NAMES, window=10, epochs=2, progress=True)
     err = capsys.readouterr().err
-    assert err.count('\r') == 2 and 'epoch    2/2' in err and err.endswith('\n')
+    # not a terminal: plain lines, no carriage returns (a log file stays readable)
+    assert '\r' not in err and err.splitlines()[-1].startswith('epoch    2/2') and err.endswith('\n')
     train_lstm(segments, NAMES, window=10, epochs=1, progress=False)
     assert capsys.readouterr().err == ''
 

@@ -35,7 +35,8 @@ from rudder_fd.bag.reader import open_bag
 from msg_adapters.validate import InputOptions
 from rudder_fd.bag.samples import BagSamples, default_inputs
 from rudder_fd.chain.allocation import fit_allocation, roll_actuated_in_data
-from rudder_fd.chain.detectors import CusumDetector, fit_current_model
+from rudder_fd.chain.current_model import fit_current_model
+from rudder_fd.chain.detectors import CusumDetector
 from rudder_fd.chain.features import FEATURE_NAMES, TARGETS, FeatureFrontEnd
 from rudder_fd.chain.monitor import CHANNELS, MonitorConfig
 from rudder_fd.chain.residuals import ResidualEngine
@@ -206,7 +207,6 @@ def train_model(bags: Sequence[Path], out: Path, vehicle: DetectionVehicle, *, m
     import time
 
     from rudder_fd.chain.predictor import RlsModel, load_model, save_model, train_lstm
-    from rudder_fd.chain.threshold import ThresholdCalibration
 
     start = time.perf_counter()
     if not bags:

@@ -389,13 +389,13 @@ def vehicle_from_dict(data: Any, source: str, *, extra: Mapping[str, Collection[
     stall = (_number(servo['stall_current_a'], 'servo.stall_current_a', errors, gt=0)
              if servo.get('stall_current_a') is not None else None)
 
-    sensors = sections['sensors']
+
     accuracies = {}
     for key in _SENSOR_KEYS:
         value = need('sensors', key)
         accuracies[key] = _number(value, f'sensors.{key}', errors, ge=0) if value is not None else None
 
-    autopilot = sections['autopilot']
+
     roll = need('autopilot', 'controls_roll')
     if roll is not None and not isinstance(roll, bool):
         errors.add('autopilot.controls_roll', f'must be true or false, got {roll!r}')

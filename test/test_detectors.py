@@ -7,8 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from rudder_fd.chain.detectors import (CurrentFaultDetector, CurrentLoadModel, CusumDetector,
-                                 PersistenceDetector, fit_current_model, transient_mask)
+from rudder_fd.chain.current import CurrentFaultDetector
+from rudder_fd.chain.current_model import CurrentLoadModel, fit_current_model, transient_mask
+from rudder_fd.chain.detectors import CusumDetector, PersistenceDetector
 from rudder_fd.chain.diagnosis import FaultType
 from rudder_fd.fins import FINS
 

@@ -25,13 +25,37 @@ def test_table1_levels_and_actions():
 def test_event_report_format_round_trips():
     ev = FaultEvent.make(FaultType.DEFLECTION, 'starboard', 42.5, Direction.DOWN, -14.2)
     d = ev.to_dict()
-    assert d == {'type': 'deflection', 'fin': 'starboard', 'direction': 'down', 'level': 'Small',
-                 'action': 'continue to work and wait for the emergent cooperation',
+    assert d == {'type': 'deflection', 'candidates': ['deflection'], 'fin': 'starboard', 'direction': 'down',
+                 'level': 'Small', 'action': 'continue to work and wait for the emergent cooperation',
                  't_detect_s': 42.5, 'offset_deg_est': -14.2}
     assert FaultEvent.from_dict(json.loads(json.dumps(d))) == ev
     jam = FaultEvent.make('jam', 'top', 3.0)
     assert jam.to_dict()['direction'] is None and jam.level is FaultLevel.LARGE
     assert not hasattr(jam, '__dict__')  # slots
+
+
+def test_unresolved_event_takes_the_most_severe_candidate_and_round_trips():
+    ev = FaultEvent.unresolved((FaultType.DEFLECTION, FaultType.BLADE_OFF), 'port', 10.0, offset_deg_est=-2.0)
+    assert ev.type is None and not ev.resolved and ev.level is FaultLevel.MIDDLE
+    assert ev.action == ACTION[FaultLevel.MIDDLE] and ev.type_name == 'deflection or blade_off'
+    d = ev.to_dict()
+    assert d['type'] == 'unresolved' and d['candidates'] == ['deflection', 'blade_off']
+    assert FaultEvent.from_dict(json.loads(json.dumps(d))) == ev
+    with pytest.raises(ValueError, match='two or more'):
+        FaultEvent.unresolved((FaultType.JAM,), 'top', 1.0)
+
+
+def test_latch_lets_a_resolved_report_settle_an_unresolved_fault():
+    latch = DiagnosisLatch(clear_s=30.0)
+    open_ = FaultEvent.unresolved((FaultType.DEFLECTION, FaultType.BLADE_OFF), 'port', 10.0)
+    latch.update(10.0, open_)
+    # the same unresolved report refreshes; a deflection elsewhere does not replace it
+    assert latch.update(10.1, open_) == open_
+    assert latch.update(10.2, FaultEvent.make('deflection', 'top', 10.2, Direction.PORT)) == open_
+    # a deflection on that fin settles it, though it is less severe
+    settled = latch.update(12.0, FaultEvent.make('deflection', 'port', 12.0, Direction.DOWN, -2.0))
+    assert settled.type is FaultType.DEFLECTION and settled.level is FaultLevel.SMALL
+    assert [e.type for e in latch.events] == [None, FaultType.DEFLECTION]
 
 
 def test_event_validates():

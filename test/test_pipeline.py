@@ -59,7 +59,7 @@ def test_analyze_finds_the_fin_and_writes_report_and_figures(trained, capsys):
     events = report['events']
     assert events, 'a 15 deg offset must be detected'
     first = events[0]
-    assert set(first) == {'type', 'fin', 'direction', 'level', 'action', 't_detect_s', 'offset_deg_est'}
+    assert set(first) == {'type', 'candidates', 'fin', 'direction', 'level', 'action', 't_detect_s', 'offset_deg_est'}
     assert (first['type'], first['fin'], first['direction'], first['level']) == \
         ('deflection', 'starboard', 'down', 'Small')
     assert 100.0 <= first['t_detect_s'] <= 105.0

@@ -42,28 +42,42 @@ class FaultEvent:
     action : Table 1 recovery operation, ``ACTION[level]``
     t_detect_s : time of the detection (s, the monitor's clock)
     offset_deg_est : estimated deflection offset (deg, signed in the fin's convention), or None
+    candidates : the types still open. A resolved event has its one type here; an
+        *unresolved* one (``type`` None: the fin is known, the evidence cannot yet tell e.g. a
+        stuck offset from a lost blade) has two or more, and takes the most severe
+        candidate's level and action, so the vehicle never does less than it might have to.
 
     Use :meth:`make` to fill ``level`` and ``action`` from Table 1.
     """
 
-    type: FaultType
+    type: FaultType | None
     fin: str
     direction: Direction | None
     level: FaultLevel
     action: str
     t_detect_s: float
     offset_deg_est: float | None
+    candidates: tuple[FaultType, ...] = ()
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, 'type', FaultType(self.type))
+        if self.type is None:
+            cands = tuple(dict.fromkeys(FaultType(c) for c in self.candidates))
+            if len(cands) < 2:
+                raise ValueError('FaultEvent: an unresolved event needs two or more candidate types')
+        else:
+            object.__setattr__(self, 'type', FaultType(self.type))
+            cands = (self.type,)
+            if self.candidates and tuple(FaultType(c) for c in self.candidates) != cands:
+                raise ValueError(f'FaultEvent: a resolved {self.type.value} event has no other candidates')
+        object.__setattr__(self, 'candidates', cands)
         object.__setattr__(self, 'level', FaultLevel(self.level))
         check_fin(self.fin)
         if self.direction is not None:
             object.__setattr__(self, 'direction', Direction(self.direction))
             sign_of(self.fin, self.direction)
-        if self.level is not LEVEL_OF[self.type]:
-            raise ValueError(f'FaultEvent: a {self.type.value} fault is level '
-                             f'{LEVEL_OF[self.type].value}, not {self.level.value}')
+        want = max((LEVEL_OF[c] for c in cands), key=SEVERITY.__getitem__)
+        if self.level is not want:
+            raise ValueError(f'FaultEvent: a {self.type_name} fault is level {want.value}, not {self.level.value}')
         if self.action != ACTION[self.level]:
             raise ValueError(f'FaultEvent: the action of level {self.level.value} is '
                              f'{ACTION[self.level]!r}, not {self.action!r}')
@@ -81,19 +95,45 @@ class FaultEvent:
                    ACTION[level], float(t_detect_s),
                    None if offset_deg_est is None else float(offset_deg_est))
 
+    @classmethod
+    def unresolved(cls, candidates: tuple[FaultType, ...], fin: str, t_detect_s: float,
+                   direction: Direction | str | None = None, offset_deg_est: float | None = None) -> FaultEvent:
+        """Fin known, type open among ``candidates``: the most severe candidate's level and action."""
+        cands = tuple(dict.fromkeys(FaultType(c) for c in candidates))
+        level = max((LEVEL_OF[c] for c in cands), key=SEVERITY.__getitem__)
+        return cls(None, fin, None if direction is None else Direction(direction), level, ACTION[level],
+                   float(t_detect_s), None if offset_deg_est is None else float(offset_deg_est), cands)
+
+    @property
+    def resolved(self) -> bool:
+        return self.type is not None
+
+    @property
+    def type_name(self) -> str:
+        """``deflection`` ..., or ``deflection or blade_off`` while unresolved."""
+        return self.type.value if self.type is not None else ' or '.join(c.value for c in self.candidates)
+
     @property
     def severity(self) -> int:
         """:data:`SEVERITY` of the level (larger is worse)."""
         return SEVERITY[self.level]
 
     def same_fault(self, other: FaultEvent) -> bool:
-        """True if ``other`` names the same fin, type and direction (times and estimates aside)."""
-        return (self.type, self.fin, self.direction) == (other.type, other.fin, other.direction)
+        """True if ``other`` names the same fin, type (or open candidates) and direction."""
+        return ((self.type, self.candidates, self.fin, self.direction)
+                == (other.type, other.candidates, other.fin, other.direction))
+
+    def resolves(self, other: FaultEvent) -> bool:
+        """True if this resolved event settles the unresolved ``other``: same fin, one of its candidates."""
+        return (self.resolved and not other.resolved and self.fin == other.fin
+                and self.type in other.candidates)
 
     def to_dict(self) -> dict[str, Any]:
-        """Report format: type, fin, direction (value or None), level, action, t_detect_s, offset_deg_est."""
+        """Report format: type ('unresolved' while open), candidates, fin, direction, level, action,
+        t_detect_s, offset_deg_est."""
         return {
-            'type': self.type.value,
+            'type': self.type.value if self.type is not None else 'unresolved',
+            'candidates': [c.value for c in self.candidates],
             'fin': self.fin,
             'direction': None if self.direction is None else self.direction.value,
             'level': self.level.value,
@@ -106,10 +146,12 @@ class FaultEvent:
     def from_dict(cls, data: Mapping[str, Any]) -> FaultEvent:
         """Inverse of :meth:`to_dict` (level and action are checked against Table 1)."""
         try:
-            return cls(FaultType(data['type']), str(data['fin']),
+            kind = None if data['type'] == 'unresolved' else FaultType(data['type'])
+            return cls(kind, str(data['fin']),
                        None if data['direction'] is None else Direction(data['direction']),
                        FaultLevel(data['level']), str(data['action']), float(data['t_detect_s']),
-                       None if data['offset_deg_est'] is None else float(data['offset_deg_est']))
+                       None if data['offset_deg_est'] is None else float(data['offset_deg_est']),
+                       tuple(FaultType(c) for c in data.get('candidates', ()) if kind is None))
         except KeyError as exc:
             raise ValueError(f'fault event: missing key {exc.args[0]!r}') from None
 
@@ -121,6 +163,8 @@ class DiagnosisLatch:
 
     * the first report latches a fault;
     * a report of a more severe level replaces the latched fault (jam > blade off > deflection);
+    * a resolved report that settles a latched *unresolved* fault (same fin, one of its
+      candidate types) replaces it, whatever its level: the type is now known;
     * a report of the same fault (fin, type, direction) refreshes it: the detection time stays
       the first one, the offset estimate is the latest one that is not None;
     * a report of an equal or less severe, different fault does not replace the latched one
@@ -187,7 +231,7 @@ class DiagnosisLatch:
                 self._latched = None
             return self._latched
         self._last_evidence_t = t
-        if latched is None or evidence.severity > latched.severity:
+        if latched is None or evidence.severity > latched.severity or evidence.resolves(latched):
             self._latched = evidence
             self.events.append(evidence)
         elif (latched.same_fault(evidence) and evidence.offset_deg_est is not None

@@ -27,7 +27,9 @@ from typing import Any
 import numpy as np
 
 from rudder_fd.chain.allocation import Allocation
-from rudder_fd.chain.detectors import CurrentFaultDetector, CurrentLoadModel, CusumDetector, PersistenceDetector
+from rudder_fd.chain.current import CurrentFaultDetector
+from rudder_fd.chain.current_model import CurrentLoadModel
+from rudder_fd.chain.detectors import CusumDetector, PersistenceDetector
 from rudder_fd.chain.diagnosis import ACTION, LEVEL_OF, SEVERITY, DiagnosisLatch, FaultEvent, FaultLevel, FaultType
 from rudder_fd.chain.features import FeatureFrontEnd
 from rudder_fd.chain.isolation import IsolationConfig, Isolator

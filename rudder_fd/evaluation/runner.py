@@ -32,6 +32,11 @@ SIM_SOURCES = ('sim', 'vehicle.py', 'fins.py', 'faults.py', 'samples.py', 'bag/w
                'evaluation/suite.py', '../msg_adapters/convert.py')
 CHAIN_SOURCES = ('chain', 'training.py', 'analysis.py', 'report.py', 'bag/samples.py', 'bag/reader.py', 'params.py',
                  'vehicle.py', 'faults.py', 'fins.py', 'samples.py', '../msg_adapters')
+TRAIN_SOURCES = ('chain/synchronizer.py', 'chain/denoise.py', 'chain/features.py', 'chain/predictor',
+                 'chain/residuals.py', 'chain/threshold.py', 'chain/allocation.py', 'chain/detectors.py',
+                 'chain/current_model.py',
+                 'training.py', 'bag/samples.py', 'bag/reader.py', 'params.py', 'vehicle.py', '../msg_adapters')
+"""What a trained model depends on (a change of isolation or diagnosis logic does not retrain)."""
 
 
 def source_hash(parts: Sequence[str]) -> str:
@@ -198,7 +203,8 @@ def _run_all(tasks: list[tuple[Callable[..., Any], Any, Path, str]], workers: in
     if todo:
         log(f'  {len(tasks) - len(todo)} cached, {len(todo)} to run on {workers} worker(s)')
     done = 0
-    with _pool(workers) as pool:
+    pool = _pool(workers)
+    try:
         pending = {pool.submit(tasks[i][0], tasks[i][1]): i for i in todo}
         while pending:
             finished, _ = wait(pending, return_when=FIRST_COMPLETED)
@@ -210,6 +216,13 @@ def _run_all(tasks: list[tuple[Callable[..., Any], Any, Path, str]], workers: in
                 done += 1
                 if done % 10 == 0 or not pending:
                     log(f'  [{done}/{len(todo)}] {result.get("label", result.get("config"))}')
+    except BaseException:
+        # interrupted (Ctrl-C, SIGTERM) or a task failed: stop the workers now, keep what is cached
+        for proc in list(getattr(pool, '_processes', {}).values()):
+            proc.terminate()
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown()
     return [r for r in results if r is not None]
 
 
@@ -217,10 +230,17 @@ def evaluate(options: Options, work: Path, out: Path, log: Callable[[str], None]
     """Train, simulate, analyze, score; write ``out/evaluation.json`` and ``out/evaluation.md``."""
     from rudder_fd.evaluation.markdown import markdown
 
+    import signal
+
+    def _terminate(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt
+
+    if signal.getsignal(signal.SIGTERM) in (signal.SIG_DFL, None):
+        signal.signal(signal.SIGTERM, _terminate)        # SIGTERM stops the workers as Ctrl-C does
     work, out = Path(work), Path(out)
     for d in (work, out):
         d.mkdir(parents=True, exist_ok=True)
-    sim_hash, chain_hash = source_hash(SIM_SOURCES), source_hash(CHAIN_SOURCES)
+    sim_hash, chain_hash, train_hash = source_hash(SIM_SOURCES), source_hash(CHAIN_SOURCES), source_hash(TRAIN_SOURCES)
     plans = QUICK_PLANS if options.quick else FULL_PLANS
     epochs = 15 if options.quick else 500
     configs = [CONFIG_BY_NAME[c] for c in options.configs]
@@ -230,7 +250,7 @@ def evaluate(options: Options, work: Path, out: Path, log: Callable[[str], None]
     train_tasks = []
     for c in configs:
         for method in (methods if c.name == table5_config else ('svd-lstm',)):
-            key = _key('train', sim_hash, chain_hash, c.name, method, epochs, options.quick,
+            key = _key('train', sim_hash, train_hash, c.name, method, epochs, options.quick,
                        [dataclasses.asdict(r) for r in train_runs(options.quick)])
             train_tasks.append((train_task, (c.name, str(work), options.quick, method, epochs),
                                 work / 'results' / 'train' / c.name / f'{method}.json', key))

@@ -97,12 +97,26 @@ def describe(diag: Diagnosis, topics: Mapping[str, str] | None = None) -> str:
     return _fault_text(fault)
 
 
+_WHAT = {'deflection': 'deflected', 'loss_of_effectiveness': 'lost part of its lift (blade damage)',
+         'blade_off': 'lost its blade', 'jam': 'jammed'}
+_SHORT = {'deflection': 'a stuck offset', 'loss_of_effectiveness': 'blade damage', 'blade_off': 'a lost blade',
+          'jam': 'a jam'}
+
+
 def _fault_text(fault: Any) -> str:
-    what = {'deflection': 'deflected', 'blade_off': 'lost its blade', 'jam': 'jammed'}[fault.type.value]
+    if fault.type is None:
+        options = ' or '.join(_SHORT[c.value] for c in fault.candidates)
+        return (f'{fault.fin} fin faulty, type not yet known ({options}); acting on the worst '
+                f'({fault.level.value} fault): {fault.action}')
+    what = _WHAT[fault.type.value]
     direction = f' {fault.direction.value}' if fault.direction is not None else ''
     offset = (f' about {abs(fault.offset_deg_est):.0f} deg'
               if fault.offset_deg_est is not None and math.isfinite(fault.offset_deg_est) else '')
     return f'{fault.fin} fin {what}{offset}{direction} ({fault.level.value} fault): {fault.action}'
+
+
+def _type_value(fault: Any) -> str:
+    return 'unresolved' if fault.type is None else fault.type.value
 
 
 def fault_records(diag: Diagnosis, *, hardware_id: str, stamp_of: Any,
@@ -121,7 +135,8 @@ def fault_records(diag: Diagnosis, *, hardware_id: str, stamp_of: Any,
     values: list[tuple[str, str]] = [
         ('state', diag.status.value),
         ('fault_level', diag.level.value),
-        ('fault_type', fault.type.value if fault else ''),
+        ('fault_type', _type_value(fault) if fault else ''),
+        ('fault_candidates', ','.join(c.value for c in fault.candidates) if fault else ''),
         ('fin', fault.fin if fault else ''),
         ('direction', fault.direction.value if fault and fault.direction else ''),
         ('offset_deg', _num(fault.offset_deg_est, '.2f') if fault else ''),
@@ -145,7 +160,7 @@ def fault_records(diag: Diagnosis, *, hardware_id: str, stamp_of: Any,
             fin_level, message = OK, 'healthy'
         fin_values = (
             ('fault_level', fault.level.value if mine else FaultLevel.NORMAL.value),
-            ('fault_type', fault.type.value if mine else ''),
+            ('fault_type', _type_value(fault) if mine else ''),
             ('direction', fault.direction.value if mine and fault.direction else ''),
             ('offset_deg', _num(fault.offset_deg_est, '.2f') if mine else ''),
             ('action', fault.action if mine else ACTION[FaultLevel.NORMAL]),

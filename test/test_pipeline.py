@@ -162,3 +162,91 @@ def test_clock_jump_backwards_resets_instead_of_faulting(trained):
     assert mon.sync.counters.resets == 1
     assert mon.events == []
     assert np.isfinite(mon.diagnosis.residual).all()
+
+
+# -- bugs found by reading (issue 8), each pinned ---------------------------------------------------
+
+def test_cusum_levels_are_calibrated_on_the_threshold_the_monitor_uses(trained, monkeypatch):
+    """The CUSUM runs on (residual - mean) / (1.96 sigma + sensor term); it must be calibrated on that."""
+    from rudder_fd import training
+    from rudder_fd.chain.residuals import ResidualEngine
+    from rudder_fd.chain.threshold import ThresholdCalibration
+    from rudder_fd.chain.predictor import load_model
+    from rudder_fd.vehicle import load_vehicle
+
+    seen = {}
+    real = training.calibrate_cusum
+
+    def spy(z_segments, **kw):
+        seen['z'] = [np.array(z) for z in z_segments]
+        return real(z_segments, **kw)
+
+    monkeypatch.setattr(training, 'calibrate_cusum', spy)
+    vehicle = load_vehicle('sailfish210')
+    out = trained / 'spy' / 'm.pt'
+    training.train_model([trained / 'h1'], out, vehicle, epochs=2, progress=False)
+    model = load_model(out)
+    calib = ThresholdCalibration.from_dict(model.metadata['threshold'])
+    segments = training.bag_segments([trained / 'h1'], vehicle, rate_hz=10.0, denoise=True)
+    seg = segments[0]
+    tail = seg.tail(int(len(seg) * 0.8))
+    from rudder_fd.chain.features import FeatureFrontEnd
+    kappa_out = FeatureFrontEnd(10.0, vehicle.sensors).kappa_out
+    engine = ResidualEngine(model, calib, 10.0, 20, 2.0, 5.0, kappa_out)
+    z = []
+    for i in range(len(tail)):
+        _, _, r, th = engine.push(training._TickView(tail, i))
+        if engine.ready:
+            z.append((r - np.asarray(calib.mean)) / th)
+    np.testing.assert_allclose(seen['z'][0], np.array(z), rtol=1e-9)
+    # the sensor term is in the band: the monitor's z is smaller than residual / (1.96 sigma) alone
+    band = 1.96 * np.asarray(calib.sigma)
+    assert np.all(np.abs(np.array(z)) <= np.abs(np.array(z) * np.array(th) / band) + 1e-12)
+
+
+def test_a_model_without_cusum_calibration_is_refused_not_guessed(trained):
+    from rudder_fd.analysis import load_monitor_model
+    from rudder_fd.chain.monitor import Monitor, MonitorConfig
+    from rudder_fd.errors import ModelError
+
+    model, vehicle = load_monitor_model(trained / 'model.pt')
+    model.metadata = {k: v for k, v in model.metadata.items() if k != 'cusum'}
+    with pytest.raises(ModelError, match='no CUSUM calibration'):
+        Monitor(model, vehicle)
+    Monitor(model, vehicle, MonitorConfig(detector='persistence'))       # that rule needs none
+
+
+def test_monitor_config_refuses_a_zero_clear_time():
+    from rudder_fd.chain.monitor import MonitorConfig
+
+    with pytest.raises(ValueError, match='clear_s must be a finite number > 0'):
+        MonitorConfig(clear_s=0)
+
+
+def test_no_threshold_before_the_window_is_full_after_a_reset():
+    """The sensor term comes from a full predictor window, not a one-row one held for 5 s."""
+    from rudder_fd.chain.residuals import ResidualEngine
+    from rudder_fd.chain.threshold import ThresholdCalibration
+
+    class Fake:
+        metadata: dict = {}
+        rows_seen: list = []
+
+        def predict_window(self, x):
+            return np.zeros(3)
+
+        def sensitivity(self, x):
+            self.rows_seen.append(x.shape[0])
+            return np.ones((3, 27))
+
+    calib = ThresholdCalibration(('pitch', 'roll', 'yaw_acc', 'yaw_rate'), (0.0,) * 4, (0.01,) * 4, 1.96,
+                                 (0.5,) * 4, (True,) * 4, 100)
+    fake = Fake()
+    engine = ResidualEngine(fake, calib, 10.0, 20, 2.0, 5.0, np.zeros(4))
+    tick = type('T', (), {'x': np.zeros(27), 'kappa': np.full(27, 0.01), 'y': np.zeros(3), 'r': 0.0})()
+    for round_ in range(2):
+        thresholds = [engine.push(tick)[3] for _ in range(25)]
+        assert all(np.isinf(th).all() for th in thresholds[:19])
+        assert np.isfinite(thresholds[19]).all()
+        engine.reset()
+    assert set(fake.rows_seen) == {20}

@@ -34,6 +34,7 @@ from rudder_fd.chain.diagnosis import ACTION, LEVEL_OF, SEVERITY, DiagnosisLatch
 from rudder_fd.chain.features import FeatureFrontEnd
 from rudder_fd.chain.isolation import IsolationConfig, Isolator
 from rudder_fd.chain.residuals import Predictor, ResidualEngine
+from rudder_fd.chain.resolution import TypeResolver, degrees4
 from rudder_fd.chain.synchronizer import Frame, Synchronizer
 from rudder_fd.chain.threshold import CHANNELS, ThresholdCalibration
 from rudder_fd.errors import ModelError
@@ -244,6 +245,8 @@ class Monitor:
             blade_off_hold_s=cfg.blade_off_hold_s,
             load_model=CurrentLoadModel.from_dict(load) if load else None,
             partners=self.allocation.partners()) if cfg.has_current else None
+        self.resolver = TypeResolver(cfg.rate_hz, has_current=cfg.has_current,
+                                     offset_follows_motion=not self.allocation.active[0] and vehicle.has_lift)
         self.latch = DiagnosisLatch(clear_s=cfg.clear_s)
         nan4 = (math.nan,) * 4
         self.diagnosis = Diagnosis(0.0, Status.WARMUP, None, (), nan4, nan4)
@@ -268,6 +271,7 @@ class Monitor:
         self.engine.reset()
         self.alarm.reset()
         self.isolator.reset()
+        self.resolver.reset()
 
     def step(self, sample: Sample) -> Diagnosis:
         """Take one sample; run every monitor tick it completes; return the current diagnosis.
@@ -314,19 +318,34 @@ class Monitor:
             centred = residual - self._mean
             z = centred / threshold
             self.isolator.observe(z, float(centred[I_ROLL]), tf.speed, tf.commands)
+            self.resolver.observe(degrees4(tf.commands))
             alarm = self.alarm.update(z)
             if any(alarm[i] for i in DEFLECTION_CHANNELS):
                 found = self.isolator.isolate()
                 if found is not None:
-                    deflection = FaultEvent.make(FaultType.DEFLECTION, found.fin, frame.t, found.direction,
-                                                 found.offset_deg)
+                    deflection = self._typed(frame.t, found, tf)
             else:
                 self.isolator.release()
+                self.resolver.release()
         fault = self.latch.update(frame.t, current_event if current_event is not None else deflection)
         status = Status.WARMUP if not warm and fault is None else _status_of(fault)
         record = self._publish(frame.t, status, fault, (), (residual, threshold))
         if self.on_tick is not None:
             self.on_tick(TickRecord(frame.t, measured, predicted, residual, threshold, alarm, record))
+
+    def _typed(self, t: float, found: Any, tf: Any) -> FaultEvent:
+        """The isolator's verdict with its fault type, or unresolved among the types the evidence allows."""
+        i = FINS.index(found.fin)
+        since = self.resolver.decided_at
+        loaded = (self._current is not None and since is not None
+                  and self._current.blade_loaded_since(found.fin, since))
+        cands = self.resolver.decide(t, found.fin, found.sign, found.offset_deg, math.degrees(tf.commands[i]),
+                                     math.degrees(tf.flow[i]), loaded)
+        if len(cands) > 1:
+            return FaultEvent.unresolved(cands, found.fin, t, found.direction, found.offset_deg)
+        if cands[0] is FaultType.DEFLECTION:
+            return FaultEvent.make(FaultType.DEFLECTION, found.fin, t, found.direction, found.offset_deg)
+        return FaultEvent.make(cands[0], found.fin, t)
 
     def _current_event(self, t: float, tf: Any) -> FaultEvent | None:
         """The most severe current-based finding of this tick (jam > blade off), or None."""

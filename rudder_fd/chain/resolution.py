@@ -1,0 +1,163 @@
+"""Which kind of fault an isolated fin has, when its motion alone cannot yet tell.
+
+The isolator (:mod:`rudder_fd.chain.isolation`) finds a fin whose blade is not where its
+command puts it: an apparent offset ``o`` (deg). Three faults look like that:
+
+* a **deflection**: the blade sits a constant ``o`` from its command;
+* a **lost blade**: the fin makes no lift at all, as if its angle of attack were zero: the
+  apparent offset is ``o ~= -(command + inflow)`` (the inflow angle at the fin from the
+  vehicle file's geometry, :attr:`~rudder_fd.chain.features.TickFeatures.flow`);
+* a **jam**: the blade stays where it stuck while the command moves on: ``o`` is the
+  command's travel since the jam, so a jam can only look like an offset once the command
+  has moved at least that far.
+
+The recovery actions differ (Table 1), so where the evidence allows more than one of them
+the verdict is *unresolved*: the fin is named, the type is open, and the level and action
+are the most severe candidate's (:meth:`~rudder_fd.chain.diagnosis.FaultEvent.unresolved`).
+Evidence that settles it, as it arrives:
+
+* fin currents: a judged tick with the blade clearly loaded rules out a lost blade (the
+  current rules themselves report a jam or a lost blade directly, and a jam draws stall
+  current as soon as its command moves away, so with current sensors a jam is left to them);
+* motion: once the fin's command has moved by :attr:`ResolutionConfig.move_deg` since the
+  decision, a deflection keeps its apparent offset while a lost blade's or a jam's follows
+  the command; this needs an offset estimate that follows the motion (roll free of the
+  autopilot and fin lift known).
+
+A large offset far from the zero-lift one on a fin whose command has not travelled that
+far is a deflection at once (a 15 deg stuck offset in straight flight).
+"""
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+from rudder_fd.faults import FaultType
+from rudder_fd.fins import FINS
+
+
+@dataclass(frozen=True)
+class ResolutionConfig:
+    """Constants of :class:`TypeResolver`.
+
+    tolerance_deg, tolerance_share : an apparent offset within ``max(tolerance_deg,
+        tolerance_share * |o|)`` of a hypothesis' prediction is consistent with it (the offset
+        estimate's error: linear lift, a few tenths of a degree of roll)
+    travel_span_s : how far back the command's travel is looked at for the jam hypothesis (s)
+    move_deg : command travel after the decision that lets motion settle the type (deg)
+    """
+
+    tolerance_deg: float = 2.0
+    tolerance_share: float = 0.3
+    travel_span_s: float = 20.0
+    move_deg: float = 4.0
+
+    def __post_init__(self) -> None:
+        for name in ('tolerance_deg', 'travel_span_s', 'move_deg'):
+            if not getattr(self, name) > 0:
+                raise ValueError(f'ResolutionConfig.{name} must be > 0, got {getattr(self, name)}')
+        if not 0 <= self.tolerance_share < 1:
+            raise ValueError(f'ResolutionConfig.tolerance_share must be in [0, 1), got {self.tolerance_share}')
+
+
+@dataclass
+class _Open:
+    """The decision being resolved."""
+
+    fin: str
+    sign: int
+    t0: float
+    offset0: float | None      # deg
+    command0: float            # deg
+    candidates: set[FaultType]
+
+
+class TypeResolver:
+    """Keeps the candidate types of the isolated fin and narrows them as evidence arrives.
+
+    Parameters
+    ----------
+    rate_hz : monitor rate
+    has_current : the vehicle has fin current sensors (the current rules catch jams and lost
+        blades themselves; their absence of evidence rules those out)
+    offset_follows_motion : the isolator's offset estimate follows the blade from tick to tick
+        (roll not held by the autopilot and fin lift known), so motion can settle the type
+    """
+
+    def __init__(self, rate_hz: float, *, has_current: bool, offset_follows_motion: bool,
+                 config: ResolutionConfig | None = None) -> None:
+        self.config = cfg = config if config is not None else ResolutionConfig()
+        self.has_current = has_current
+        self.offset_follows_motion = offset_follows_motion
+        self._commands: deque[tuple[float, ...]] = deque(maxlen=max(2, round(cfg.travel_span_s * rate_hz)))
+        self._open: _Open | None = None
+
+    def reset(self) -> None:
+        self._commands.clear()
+        self._open = None
+
+    def observe(self, commands_deg: tuple[float, ...]) -> None:
+        """Every warm tick: the fin commands (deg, FINS order)."""
+        self._commands.append(commands_deg)
+
+    def _tolerance(self, offset: float) -> float:
+        return max(self.config.tolerance_deg, self.config.tolerance_share * abs(offset))
+
+    @property
+    def decided_at(self) -> float | None:
+        """Time of the decision being resolved (s), or None."""
+        return None if self._open is None else self._open.t0
+
+    def decide(self, t: float, fin: str, sign: int, offset_deg: float | None, command_deg: float,
+               flow_deg: float, blade_loaded: bool) -> tuple[FaultType, ...]:
+        """The candidate types of the isolator's verdict this tick (one type: resolved).
+
+        Parameters
+        ----------
+        t : tick time (s)
+        fin, sign, offset_deg : the isolator's verdict and its current offset estimate (deg or None)
+        command_deg, flow_deg : the fin's command and inflow angle now (deg)
+        blade_loaded : the current rules saw the blade carry its load since the decision
+        """
+        op = self._open
+        if op is None or (op.fin, op.sign) != (fin, sign):
+            op = self._open = _Open(fin, sign, t, offset_deg, command_deg, self._initial(fin, offset_deg, command_deg,
+                                                                                          flow_deg))
+        cands = op.candidates
+        if len(cands) > 1:
+            if self.has_current and blade_loaded:
+                cands.discard(FaultType.BLADE_OFF)
+            moved = command_deg - op.command0
+            if (self.offset_follows_motion and abs(moved) >= self.config.move_deg and offset_deg is not None
+                    and op.offset0 is not None):
+                if abs(offset_deg - op.offset0) < abs(moved) / 2:      # the offset stayed: a stuck offset
+                    cands.intersection_update({FaultType.DEFLECTION})
+                elif abs(offset_deg - (op.offset0 - moved)) < abs(moved) / 2:
+                    cands.discard(FaultType.DEFLECTION)                # it followed the command
+        order = (FaultType.JAM, FaultType.BLADE_OFF, FaultType.DEFLECTION)
+        return tuple(c for c in order if c in cands) or (FaultType.DEFLECTION,)
+
+    def _initial(self, fin: str, offset: float | None, command: float, flow: float) -> set[FaultType]:
+        cands = {FaultType.DEFLECTION}
+        if offset is None:
+            # no size to compare with: a lost blade cannot be ruled out by motion
+            cands.add(FaultType.BLADE_OFF)
+            return cands
+        tol = self._tolerance(offset)
+        if abs(offset + command + flow) <= tol:          # as if the fin made no lift
+            cands.add(FaultType.BLADE_OFF)
+        i = FINS.index(fin)
+        travel = (max(abs(c[i] - command) for c in self._commands) if self._commands else 0.0)
+        if not self.has_current and abs(offset) <= travel + tol:
+            cands.add(FaultType.JAM)
+        return cands
+
+    def release(self) -> None:
+        """The deflection alarm dropped; a new one starts a new decision."""
+        self._open = None
+
+
+def degrees4(values) -> tuple[float, float, float, float]:
+    """(4,) radians -> tuple of degrees."""
+    return tuple(math.degrees(float(v)) for v in values)  # type: ignore[return-value]

@@ -70,13 +70,14 @@ class Segment:
     speed: np.ndarray      # (N,)
     commands: np.ndarray   # (N, 4)
     currents: np.ndarray   # (N, 4)
+    flow: np.ndarray       # (N, 4) inflow angle at each fin (rad)
 
     def __len__(self) -> int:
         return self.t.shape[0]
 
     def tail(self, start: int) -> Segment:
         return Segment(*(getattr(self, f)[start:] for f in
-                         ('t', 'x', 'kappa', 'y', 'r', 'speed', 'commands', 'currents')))
+                         ('t', 'x', 'kappa', 'y', 'r', 'speed', 'commands', 'currents', 'flow')))
 
 
 def extract_segments(samples: Iterable[Sample], vehicle: DetectionVehicle, *, rate_hz: float = 10.0,
@@ -88,7 +89,7 @@ def extract_segments(samples: Iterable[Sample], vehicle: DetectionVehicle, *, ra
     ``min_ticks``.
     """
     sync = Synchronizer(rate_hz, inputs=inputs)
-    front = FeatureFrontEnd(rate_hz, vehicle.sensors, denoise=denoise)
+    front = FeatureFrontEnd(rate_hz, vehicle.sensors, denoise=denoise, fin_geometry=vehicle.fins.geometry())
     segments: list[Segment] = []
     rows: list[Any] = []
 
@@ -98,7 +99,8 @@ def extract_segments(samples: Iterable[Sample], vehicle: DetectionVehicle, *, ra
                 np.array([r.t for r in rows]), np.array([r.x for r in rows]),
                 np.array([r.kappa for r in rows]), np.array([r.y for r in rows]),
                 np.array([r.r for r in rows]), np.array([r.speed for r in rows]),
-                np.array([r.commands for r in rows]), np.array([r.currents for r in rows])))
+                np.array([r.commands for r in rows]), np.array([r.currents for r in rows]),
+                np.array([r.flow for r in rows])))
         rows.clear()
         front.reset()
 
@@ -196,7 +198,7 @@ class _TickView:
     def __init__(self, seg: Segment, i: int) -> None:
         self.t, self.x, self.kappa, self.y = seg.t[i], seg.x[i], seg.kappa[i], seg.y[i]
         self.r, self.speed, self.commands, self.currents = seg.r[i], seg.speed[i], seg.commands[i], seg.currents[i]
-        self.flow = np.zeros(4)
+        self.flow = seg.flow[i]
 
 
 def train_model(bags: Sequence[Path], out: Path, vehicle: DetectionVehicle, *, method: Method = Method.SVD_LSTM,
@@ -265,7 +267,8 @@ def train_model(bags: Sequence[Path], out: Path, vehicle: DetectionVehicle, *, m
     all_currents = np.concatenate([s.currents for s in segments])
     if 'current' in inputs and np.isfinite(all_currents).any():
         current_model = fit_current_model(all_currents, all_commands,
-                                          np.concatenate([s.speed for s in segments]), rate_hz=rate_hz)
+                                          np.concatenate([s.speed for s in segments]), rate_hz=rate_hz,
+                                          flow=np.concatenate([s.flow for s in segments]))
         meta['current_model'] = current_model.to_dict()
     else:
         meta['current_model'] = None

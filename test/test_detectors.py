@@ -102,7 +102,7 @@ def test_cusum_validates():
 # -- rudder current ---------------------------------------------------------------------------
 
 IDLE, GAIN = 0.05, 0.4345  # A; A per (m/s)^2 per rad: 3 A/(N m) * 0.012 m * 12.07 kg/m (Sailfish-210)
-MODEL = CurrentLoadModel(FINS, (IDLE,) * 4, (GAIN,) * 4, (0.01,) * 4, (1000,) * 4)
+MODEL = CurrentLoadModel(FINS, (IDLE,) * 4, (GAIN,) * 4, (0.01,) * 4, (1000,) * 4, (0.03,) * 4, (1.0,) * 4)
 
 
 def _run(det, currents, commands, speed=2.0, t0=0.0):
@@ -116,7 +116,7 @@ def test_jam_is_detected_after_the_hold():
     cur[30:60, 2] = 2.5  # port fin stalled from t = 3.0 s for 3 s
     cmd = np.zeros((n, 4))
     cmd[:, 2] = math.radians(10.0)
-    states = _run(CurrentFaultDetector(RATE, load_model=None), cur, cmd)
+    states = _run(CurrentFaultDetector(RATE, stall_a=2.5, load_model=None), cur, cmd)
     first = next(k for k, s in enumerate(states) if s[2] is not None)
     assert first == 50  # 3.0 s + 2.0 s hold
     ev = states[first][2]
@@ -129,7 +129,7 @@ def test_jam_is_detected_after_the_hold():
 
 def test_faster_jam_hold_is_a_parameter():
     cur = np.full((40, 4), 2.5)
-    states = _run(CurrentFaultDetector(RATE, load_model=None, jam_hold_s=0.5), cur, np.zeros((40, 4)))
+    states = _run(CurrentFaultDetector(RATE, stall_a=2.5, load_model=None, jam_hold_s=0.5), cur, np.zeros((40, 4)))
     assert next(k for k, s in enumerate(states) if s[0] is not None) == 5
 
 
@@ -139,7 +139,7 @@ def test_healthy_high_load_and_start_spikes_are_never_a_jam():
     cur = 0.9 + rng.normal(0.0, 0.01, (n, 4))
     cur[::50] = 1.9  # start spikes
     cmd = np.full((n, 4), math.radians(30.0))
-    states = _run(CurrentFaultDetector(RATE, load_model=MODEL), cur, cmd)
+    states = _run(CurrentFaultDetector(RATE, stall_a=2.5, load_model=MODEL), cur, cmd)
     assert all(s == (None,) * 4 for s in states)
 
 
@@ -154,7 +154,7 @@ def test_blade_off_detected_at_15_deg_and_2_mps():
     n = 80
     cur = IDLE + rng.normal(0.0, 0.01, (n, 4))  # no load at all on any fin
     cur[10:13, 3] += 1.0  # start spike of the commanded fin
-    states = _run(CurrentFaultDetector(RATE, load_model=MODEL), cur, _step_command(n, 15.0))
+    states = _run(CurrentFaultDetector(RATE, stall_a=2.5, load_model=MODEL), cur, _step_command(n, 15.0))
     first = next(k for k, s in enumerate(states) if s[3] is not None)
     # step at tick 10 (1.0 s): 0.5 s transient skipped, then 1.5 s held
     assert first == 30
@@ -170,7 +170,7 @@ def test_healthy_loaded_fin_is_not_blade_off():
     cmd = _step_command(n, 15.0)
     cur = IDLE + GAIN * 4.0 * np.abs(cmd) + rng.normal(0.0, 0.01, (n, 4))
     cur[10:14, 3] = IDLE  # servo still on its way: no load yet (transient)
-    states = _run(CurrentFaultDetector(RATE, load_model=MODEL), cur, cmd)
+    states = _run(CurrentFaultDetector(RATE, stall_a=2.5, load_model=MODEL), cur, cmd)
     assert all(s == (None,) * 4 for s in states)
 
 
@@ -178,15 +178,15 @@ def test_blade_off_not_judged_when_expected_load_is_below_the_floor():
     rng = np.random.default_rng(6)
     n = 300
     cur = IDLE + rng.normal(0.0, 0.01, (n, 4))
-    states = _run(CurrentFaultDetector(RATE, load_model=MODEL), cur, _step_command(n, 1.0))
+    states = _run(CurrentFaultDetector(RATE, stall_a=2.5, load_model=MODEL), cur, _step_command(n, 1.0))
     assert all(s == (None,) * 4 for s in states)  # expected load 0.03 A < 0.05 A floor
 
 
 def test_blade_off_needs_expected_load_well_above_model_spread():
-    noisy = CurrentLoadModel(FINS, (IDLE,) * 4, (GAIN,) * 4, (0.1,) * 4, (1000,) * 4)
+    noisy = CurrentLoadModel(FINS, (IDLE,) * 4, (GAIN,) * 4, (0.1,) * 4, (1000,) * 4, (0.03,) * 4, (1.0,) * 4)
     n = 300
     cur = np.full((n, 4), IDLE)
-    states = _run(CurrentFaultDetector(RATE, load_model=noisy), cur, _step_command(n, 15.0))
+    states = _run(CurrentFaultDetector(RATE, stall_a=2.5, load_model=noisy), cur, _step_command(n, 15.0))
     assert all(s[3] is None for s in states)  # expected 0.45 A < 5 x 0.1 A
 
 
@@ -195,19 +195,19 @@ def test_frequent_command_changes_keep_blade_off_undecided():
     cmd = np.zeros((n, 4))
     cmd[:, 3] = np.radians(np.where((np.arange(n) // 15) % 2 == 0, 15.0, -15.0))  # flips every 1.5 s
     cur = np.full((n, 4), IDLE)
-    states = _run(CurrentFaultDetector(RATE, load_model=MODEL), cur, cmd)
+    states = _run(CurrentFaultDetector(RATE, stall_a=2.5, load_model=MODEL), cur, cmd)
     assert all(s[3] is None for s in states)  # 1.0 s judged between flips < 1.5 s hold
 
 
 def test_current_detector_validates_and_resets():
-    det = CurrentFaultDetector(RATE, load_model=None)
+    det = CurrentFaultDetector(RATE, stall_a=2.5, load_model=None)
     det.update(1.0, [2.5] * 4, [0.0] * 4, 2.0)
     with pytest.raises(ValueError, match='backwards'):
         det.update(0.5, [2.5] * 4, [0.0] * 4, 2.0)
     det.reset()
     assert det.update(0.5, [0.1] * 4, [0.0] * 4, 2.0) == (None,) * 4
     with pytest.raises(ValueError, match='stall_fraction'):
-        CurrentFaultDetector(RATE, load_model=None, stall_fraction=1.5)
+        CurrentFaultDetector(RATE, stall_a=2.5, load_model=None, stall_fraction=1.5)
 
 
 def test_transient_mask_matches_the_online_rule():
@@ -241,8 +241,25 @@ def test_fit_current_model_without_fin_motion_gives_no_blade_off_test():
     model = fit_current_model(np.full((n, 4), 0.05), np.zeros((n, 4)), np.full(n, 2.0))
     assert model.gain == (0.0, 0.0, 0.0, 0.0)
     np.testing.assert_allclose(model.idle_a, 0.05)
-    det = CurrentFaultDetector(RATE, load_model=model)
+    det = CurrentFaultDetector(RATE, stall_a=2.5, load_model=model)
     for k in range(200):       # a silent fin at 15 deg: no expected load, so never 'blade off'
         assert det.update(k / RATE, (0.05,) * 4, (math.radians(15),) * 4, 2.0) == (None,) * 4
     with pytest.raises(ValueError, match='need currents and commands'):
         fit_current_model(np.zeros((n, 3)), np.zeros((n, 4)), np.zeros(n))
+
+
+def test_current_levels_are_fitted_not_copied():
+    """Unloaded level and healthy peak come from the data; without a stall current the jam level is fitted."""
+    rng = np.random.default_rng(5)
+    n = 4000
+    cmd = np.repeat(np.radians(rng.uniform(-15, 15, (n // 20, 4))), 20, axis=0)   # held 2 s each
+    cmd[rng.random(n // 20).repeat(20) < 0.2] = 0.0
+    speed = np.full(n, 2.0)
+    cur = 0.08 + 0.02 * 4.0 * np.abs(cmd) + rng.normal(0, 0.01, (n, 4))
+    model = fit_current_model(cur, cmd, speed, rate_hz=RATE)
+    assert all(0.005 < u < 0.05 for u in model.unloaded_load_a)
+    assert all(0.08 < p < 0.2 for p in model.peak_current_a)
+    assert CurrentLoadModel.from_dict(json.loads(json.dumps(model.to_dict()))) == model
+    det = CurrentFaultDetector(RATE, load_model=model)          # the vehicle file gives no stall current
+    assert det._jam_level == [pytest.approx(2.0 * p) for p in model.peak_current_a]
+    assert CurrentFaultDetector(RATE, load_model=None)._jam_level == [math.inf] * 4

@@ -13,6 +13,11 @@ from rudder_fd.fins import FINS
 from rudder_fd.chain.current_model import _EPS_S, CurrentLoadModel, _positive
 
 
+BLADELESS_MARGIN = 1.5
+"""A lost blade draws at most this many times the fitted unloaded level above idle (its noise
+spread is that of the healthy unloaded servo)."""
+
+
 @dataclass(frozen=True, slots=True)
 class CurrentEvidence:
     """A current-based finding on one fin.
@@ -34,77 +39,86 @@ class CurrentEvidence:
 class CurrentFaultDetector:
     """Rudder jam and blade off from the servo currents, per fin (sections 3.5.1-3.5.2, 4.3.1-4.3.2).
 
-    * Jam: the current stays at or above ``stall_fraction * stall_a`` (locked-rotor current)
-      for ``jam_hold_s`` (the paper: 2 s). Start transients (about 1 A) stay far below.
+    * Jam: the current stays at or above the jam level for ``jam_hold_s`` (the paper: 2 s):
+      ``stall_fraction`` of the servo's stall current where the vehicle file gives it, else
+      ``jam_over_peak`` times the largest current a healthy servo drew (fitted, in the model).
+      Start transients (about 1 A on the Sailfish-210) stay far below either.
     * Blade off: the measured *load* current ``I - c0`` stays below ``blade_off_ratio`` times
-      the load a healthy fin would draw at this command and speed (``c1 V^2 |delta|``, from
-      ``load_model``) for ``blade_off_hold_s``. A tick only counts when that expected load is
-      clearly measurable: at least ``min_expected_load_a`` and ``min_expected_sigmas`` times
-      the load model's residual std. Ticks within ``transient_s`` of a command change larger
-      than ``transient_deg`` are skipped (the start spike is there even without a blade, and the
-      servo has not reached the command yet). A tick that cannot be judged (transient, small
-      expected load, non-finite input) interrupts a run that has not yet been held long enough;
-      once detected, the finding stands until a judged tick contradicts it.
+      the load the fin should carry, and below what a healthy servo draws unloaded (fitted),
+      for ``blade_off_hold_s``. What the fin should carry comes from its pair partner (the fin
+      the autopilot moves with it): that fin's load scaled by the two blades' angles of attack,
+      since both see the same water and flow the sensors cannot see (waves) moves both alike.
+      Both blades must be clearly loaded (``min_angle_deg``), clear of stall (at most
+      ``max_angle_share`` of the fin limit) and comparable (angles within a factor of
+      ``max_angle_ratio``). Without a partner the load model's ``c1 V^2 |alpha|`` is used. A
+      tick only counts when the expected load is clearly measurable: ``min_expected_sigmas``
+      times the load model's residual std and ``min_expected_unloaded`` times the unloaded
+      level. Ticks within ``transient_s`` of a command change larger than ``transient_deg`` are
+      skipped (the start spike is there even without a blade, and the servo has not reached
+      the command yet). A tick that cannot be judged interrupts a run that has not yet been
+      held long enough; once detected, the finding stands until a judged tick contradicts it.
 
     Parameters
     ----------
     rate_hz : monitor rate (Hz), for the record; durations are measured on the injected tick
         times, so irregular ticks (bag replay) are timed right
-    load_model : healthy current model, or None to run the jam rule only
-    stall_a : locked-rotor current (A); the Sailfish-210 manual: 2.5 A
-    stall_fraction : share of ``stall_a`` that counts as stalled
+    load_model : healthy current model (fitted), or None to run the jam rule only
+    stall_a : locked-rotor current (A) from the vehicle file, or None
+    fin_max_deg : the fin limit (deg, vehicle file)
+    stall_fraction, jam_over_peak : the jam level (see above)
     jam_hold_s : how long the stall current must last (s)
     blade_off_hold_s : how long the missing load must last (s)
     blade_off_ratio : measured / expected load below which the blade is taken as gone
-    min_expected_load_a : smallest expected load current judged (A)
-    min_expected_sigmas : expected load must also exceed this many load-model residual stds
+    min_expected_sigmas, min_expected_unloaded : the measurability of the expected load
     transient_deg : command change per tick that starts a transient (deg)
     transient_s : length of the skipped transient (s)
+    partners : per fin, its pair partner (from the fitted allocation), or None
+    min_angle_deg, max_angle_share, max_angle_ratio : where the pair test applies
     """
 
     def __init__(self, rate_hz: float, *, load_model: CurrentLoadModel | None,
-                 stall_a: float = 2.5, stall_fraction: float = 0.9, jam_hold_s: float = 2.0,
+                 stall_a: float | None = None, fin_max_deg: float = 40.0, stall_fraction: float = 0.9,
+                 jam_over_peak: float = 2.0, jam_hold_s: float = 2.0,
                  blade_off_hold_s: float = 1.5, blade_off_ratio: float = 0.3,
-                 min_expected_load_a: float = 0.05, min_expected_sigmas: float = 5.0,
+                 min_expected_sigmas: float = 5.0, min_expected_unloaded: float = 3.0,
                  transient_deg: float = 1.0, transient_s: float = 0.5,
-                 partners: Sequence[int] | None = None, min_partner_load_a: float = 0.06,
-                 partner_deg: float = 2.0) -> None:
+                 partners: Sequence[int] | None = None, min_angle_deg: float = 3.0,
+                 max_angle_share: float = 0.5, max_angle_ratio: float = 2.0) -> None:
         self.rate_hz = _positive('CurrentFaultDetector: rate_hz', rate_hz)
-        # pair test: the fin that gets the same command (its pair partner) carries load while
-        # this one carries almost none; None: no pair test
         self.partners = None if partners is None else [int(j) for j in partners]
-        self.min_partner_load_a = float(min_partner_load_a)
-        self.partner_rad = math.radians(partner_deg)
-        # a bladeless servo draws its idle current plus friction: never this much load (A)
-        self.max_bladeless_load_a = 0.05
-        # both blades clearly loaded and clear of stall, where load is about proportional to angle
-        self.partner_min_angle_rad = math.radians(3.0)
-        self.partner_max_angle_rad = math.radians(20.0)
+        self.partner_min_angle_rad = math.radians(_positive('CurrentFaultDetector: min_angle_deg', min_angle_deg))
+        self.partner_max_angle_rad = math.radians(max_angle_share * _positive('fin_max_deg', fin_max_deg))
+        self.max_angle_ratio = _positive('CurrentFaultDetector: max_angle_ratio', max_angle_ratio)
         # a judged tick with at least this share of the expected load shows the blade is there
         self.blade_present_ratio = 0.6
-        self.stall_a = _positive('CurrentFaultDetector: stall_a', stall_a)
         if not 0 < stall_fraction <= 1:
             raise ValueError(f'CurrentFaultDetector: stall_fraction must be in (0, 1], got {stall_fraction}')
         if not 0 < blade_off_ratio < 1:
             raise ValueError(f'CurrentFaultDetector: blade_off_ratio must be in (0, 1), got {blade_off_ratio}')
+        self.stall_a = None if stall_a is None else _positive('CurrentFaultDetector: stall_a', stall_a)
         self.stall_fraction = float(stall_fraction)
         self.jam_hold_s = _positive('CurrentFaultDetector: jam_hold_s', jam_hold_s)
         self.blade_off_hold_s = _positive('CurrentFaultDetector: blade_off_hold_s', blade_off_hold_s)
         self.blade_off_ratio = float(blade_off_ratio)
-        self.min_expected_load_a = _positive('CurrentFaultDetector: min_expected_load_a',
-                                             min_expected_load_a)
-        if not (math.isfinite(min_expected_sigmas) and min_expected_sigmas >= 0):
-            raise ValueError(f'CurrentFaultDetector: min_expected_sigmas must be >= 0, got {min_expected_sigmas}')
-        self.min_expected_sigmas = float(min_expected_sigmas)
+        for name, value in (('min_expected_sigmas', min_expected_sigmas),
+                            ('min_expected_unloaded', min_expected_unloaded)):
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f'CurrentFaultDetector: {name} must be >= 0, got {value}')
         self.transient_rad = math.radians(_positive('CurrentFaultDetector: transient_deg', transient_deg))
         self.transient_s = _positive('CurrentFaultDetector: transient_s', transient_s)
         self.load_model = load_model
-        self._jam_level = self.stall_fraction * self.stall_a
+        if stall_a is not None:
+            self._jam_level = [self.stall_fraction * stall_a] * len(FINS)
+        elif load_model is not None and all(math.isfinite(p) for p in load_model.peak_current_a):
+            self._jam_level = [jam_over_peak * p for p in load_model.peak_current_a]
+        else:
+            self._jam_level = [math.inf] * len(FINS)       # no stall current known, none fitted: no jam rule
         if load_model is not None:
             self._idle = list(load_model.idle_a)
             self._gain = list(load_model.gain)
-            self._floor = [max(self.min_expected_load_a, self.min_expected_sigmas * s)
-                           for s in load_model.residual_std_a]
+            self._unloaded = list(load_model.unloaded_load_a)
+            self._floor = [max(min_expected_sigmas * s, min_expected_unloaded * u, 1e-6)
+                           for s, u in zip(load_model.residual_std_a, load_model.unloaded_load_a)]
         self.reset()
 
     def reset(self) -> None:
@@ -158,7 +172,7 @@ class CurrentFaultDetector:
                 self._prev_cmd[i] = cmd
             state = self._state[i]
             # jam: stall current held
-            if math.isfinite(amps) and amps >= self._jam_level:
+            if math.isfinite(amps) and amps >= self._jam_level[i]:
                 onset = self._jam_onset[i]
                 if onset is None:
                     onset = self._jam_onset[i] = t
@@ -172,30 +186,27 @@ class CurrentFaultDetector:
                 self._state[i] = state = None
             if self.load_model is None:
                 continue
-            # blade off: load current far below the healthy load, or far below the load its
-            # pair partner carries at the same command
+            # blade off: load current far below what the pair partner says this blade should carry
             blade = cmd + (offsets[i] if offsets is not None else 0.0)
             expected = self._gain[i] * v2 * abs(blade)
             quiet = math.isfinite(amps) and t >= self._quiet_from[i] - _EPS_S
             judged = quiet and math.isfinite(expected) and expected >= self._floor[i]
             if self.partners is not None:
-                # with a pair partner only the pair decides: both fins see the same water, so
-                # flow the sensors cannot see (waves) moves both loads alike
                 judged = False
                 j = self.partners[i]
                 other, other_cmd = float(currents[j]), float(commands[j])
                 partner_blade = other_cmd + (offsets[j] if offsets is not None else 0.0)
-                own = (other - self._idle[j]) * abs(blade) / max(abs(partner_blade), 1e-3)
+                a, b = abs(blade), abs(partner_blade)
+                own = (other - self._idle[j]) * a / max(b, 1e-3)
                 if (quiet and math.isfinite(other) and t >= self._quiet_from[j] - _EPS_S
-                        and min(abs(blade), abs(partner_blade)) >= self.partner_min_angle_rad
-                        and max(abs(blade), abs(partner_blade)) <= self.partner_max_angle_rad
-                        and abs(other_cmd - cmd) <= self.partner_rad and own >= self.min_partner_load_a):
+                        and min(a, b) >= self.partner_min_angle_rad and max(a, b) <= self.partner_max_angle_rad
+                        and max(a, b) <= self.max_angle_ratio * min(a, b) and own >= self._floor[i]):
                     expected = own
                     judged = True
             if not judged:
                 self._blade_onset[i] = None
                 continue
-            if (amps - self._idle[i]) < min(self.blade_off_ratio * expected, self.max_bladeless_load_a):
+            if (amps - self._idle[i]) < min(self.blade_off_ratio * expected, BLADELESS_MARGIN * self._unloaded[i]):
                 onset = self._blade_onset[i]
                 if onset is None:
                     onset = self._blade_onset[i] = t

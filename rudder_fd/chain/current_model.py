@@ -26,13 +26,15 @@ def _positive(name: str, value: float) -> float:
 
 @dataclass(frozen=True)
 class CurrentLoadModel:
-    """Healthy servo current per fin: ``I ~= c0 + c1 * V^2 * |delta|``.
+    """Healthy servo current per fin: ``I ~= c0 + c1 * V^2 * |alpha|``, and its fitted levels.
 
     The hinge moment of a fin is its lift times the hinge arm, and the lift is about
-    ``1/2 rho S C_La V^2 delta``, so the load current grows with ``V^2 |delta|``. The local flow
-    also loads a fin at zero command, which this model lumps into ``c0`` and the residual
-    spread, hence :class:`CurrentFaultDetector` only judges a blade when the expected load is
-    well above ``residual_std_a``.
+    ``1/2 rho S C_La V^2 alpha`` with ``alpha`` the blade's angle of attack, its command plus
+    the local inflow angle (from the vehicle file's fin geometry), so the load current grows
+    with ``V^2 |alpha|``. Flow the sensors cannot see (waves) adds to the residual spread,
+    hence :class:`~rudder_fd.chain.current.CurrentFaultDetector` only judges a blade when the
+    expected load is well above ``residual_std_a``. Every level here is fitted on the healthy
+    bags, none is copied from a servo data sheet or a simulator.
 
     Attributes
     ----------
@@ -41,6 +43,11 @@ class CurrentLoadModel:
     gain : (4,) ``c1`` per fin (A per (m/s)^2 per rad), > 0
     residual_std_a : (4,) standard deviation of the fit residual per fin (A)
     n_samples : (4,) samples the fit used per fin
+    unloaded_load_a : (4,) what a healthy servo draws above ``c0`` when its blade carries
+        almost no load (``V^2 |alpha|`` in the lowest tenth): the 99th percentile. A lost blade
+        draws no more than that whatever its command (A)
+    peak_current_a : (4,) the largest current a healthy servo drew outside start transients,
+        99.9th percentile (A): a jam's stall current stands far above it
     """
 
     fins: tuple[str, ...]
@@ -48,6 +55,8 @@ class CurrentLoadModel:
     gain: tuple[float, ...]
     residual_std_a: tuple[float, ...]
     n_samples: tuple[int, ...]
+    unloaded_load_a: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0)
+    peak_current_a: tuple[float, ...] = (math.inf, math.inf, math.inf, math.inf)
 
     def __post_init__(self) -> None:
         if tuple(self.fins) != FINS:
@@ -73,7 +82,9 @@ class CurrentLoadModel:
         return {'fins': list(self.fins), 'idle_a': [float(v) for v in self.idle_a],
                 'gain': [float(v) for v in self.gain],
                 'residual_std_a': [float(v) for v in self.residual_std_a],
-                'n_samples': [int(v) for v in self.n_samples]}
+                'n_samples': [int(v) for v in self.n_samples],
+                'unloaded_load_a': [float(v) for v in self.unloaded_load_a],
+                'peak_current_a': [float(v) for v in self.peak_current_a]}
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> CurrentLoadModel:
@@ -83,7 +94,9 @@ class CurrentLoadModel:
                        idle_a=tuple(float(v) for v in data['idle_a']),
                        gain=tuple(float(v) for v in data['gain']),
                        residual_std_a=tuple(float(v) for v in data['residual_std_a']),
-                       n_samples=tuple(int(v) for v in data['n_samples']))
+                       n_samples=tuple(int(v) for v in data['n_samples']),
+                       unloaded_load_a=tuple(float(v) for v in data['unloaded_load_a']),
+                       peak_current_a=tuple(float(v) for v in data['peak_current_a']))
         except KeyError as exc:
             raise ModelError(f'current load model: missing key {exc.args[0]!r}') from None
         except (TypeError, ValueError) as exc:
@@ -122,8 +135,8 @@ def transient_mask(commands: np.ndarray, rate_hz: float, transient_deg: float = 
 
 def fit_current_model(currents: np.ndarray, commands: np.ndarray, speed: np.ndarray, *,
                       rate_hz: float = 10.0, transient_deg: float = 1.0,
-                      transient_s: float = 0.5) -> CurrentLoadModel:
-    """Least-squares fit of ``I = c0 + c1 V^2 |delta|`` per fin on healthy data.
+                      transient_s: float = 0.5, flow: np.ndarray | None = None) -> CurrentLoadModel:
+    """Least-squares fit of ``I = c0 + c1 V^2 |alpha|`` per fin on healthy data, and its levels.
 
     Ticks inside start transients (:func:`transient_mask`) and rows with non-finite values
     are excluded.
@@ -134,6 +147,7 @@ def fit_current_model(currents: np.ndarray, commands: np.ndarray, speed: np.ndar
     commands : (N, 4) fin commands (rad)
     speed : (N,) vehicle speed through the water (m/s)
     rate_hz : tick rate of the rows (Hz), for the transient rule
+    flow : (N, 4) inflow angle at each fin (rad); ``alpha = command + flow`` (None: zero)
 
     Raises
     ------
@@ -152,11 +166,12 @@ def fit_current_model(currents: np.ndarray, commands: np.ndarray, speed: np.ndar
                          f'got {cur.shape}, {cmd.shape}, {spd.shape}')
     _positive('fit_current_model: rate_hz', rate_hz)
     skip = transient_mask(np.nan_to_num(cmd), rate_hz, transient_deg, transient_s)
-    ok = np.isfinite(cur) & np.isfinite(cmd) & np.isfinite(spd)[:, None] & ~skip
-    idle, gain, std, count = [], [], [], []
+    alpha = cmd + (np.zeros_like(cmd) if flow is None else np.asarray(flow, dtype=float))
+    ok = np.isfinite(cur) & np.isfinite(alpha) & np.isfinite(spd)[:, None] & ~skip
+    idle, gain, std, count, unloaded, peak = [], [], [], [], [], []
     for i, fin in enumerate(FINS):
         m = ok[:, i]
-        x = spd[m] ** 2 * np.abs(cmd[m, i])
+        x = spd[m] ** 2 * np.abs(alpha[m, i])
         y = cur[m, i]
         if x.size < 10:
             raise ValueError(f'fit_current_model: fin {fin}: only {x.size} usable ticks (need 10)')
@@ -171,4 +186,7 @@ def fit_current_model(currents: np.ndarray, commands: np.ndarray, speed: np.ndar
         gain.append(float(c1))
         std.append(float(np.sqrt(np.sum(res ** 2) / max(1, x.size - 2))))
         count.append(int(x.size))
-    return CurrentLoadModel(FINS, tuple(idle), tuple(gain), tuple(std), tuple(count))
+        low = x <= np.quantile(x, 0.1)
+        unloaded.append(max(0.0, float(np.quantile(y[low] - c0, 0.99))))
+        peak.append(float(np.quantile(y, 0.999)))
+    return CurrentLoadModel(FINS, tuple(idle), tuple(gain), tuple(std), tuple(count), tuple(unloaded), tuple(peak))

@@ -241,7 +241,7 @@ class Monitor:
         self.isolator = Isolator(vehicle, self.allocation, cfg.rate_hz, cfg.isolation)
         load = meta.get('current_model')
         self._current = CurrentFaultDetector(
-            cfg.rate_hz, stall_a=vehicle.stall_current_a or 2.5, jam_hold_s=cfg.jam_hold_s,
+            cfg.rate_hz, stall_a=vehicle.stall_current_a, fin_max_deg=vehicle.fins.max_deg, jam_hold_s=cfg.jam_hold_s,
             blade_off_hold_s=cfg.blade_off_hold_s,
             load_model=CurrentLoadModel.from_dict(load) if load else None,
             partners=self.allocation.partners()) if cfg.has_current else None

@@ -43,18 +43,21 @@ class ResolutionConfig:
 
     tolerance_deg, tolerance_share : an apparent offset within ``max(tolerance_deg,
         tolerance_share * |o|)`` of a hypothesis' prediction is consistent with it (the offset
-        estimate's error: linear lift, a few tenths of a degree of roll)
-    travel_span_s : how far back the command's travel is looked at for the jam hypothesis (s)
+        estimate's error: a few tenths of a degree of roll residual are one to two degrees of
+        offset on the shipped vehicles)
+    travel_span_s : how far back the command's range is looked at for the jam hypothesis (s)
     move_deg : command travel after the decision that lets motion settle the type (deg)
+    confirm_s : a hypothesis the offset estimate contradicts this long on end is dropped (s)
     """
 
-    tolerance_deg: float = 2.0
-    tolerance_share: float = 0.3
+    tolerance_deg: float = 1.5
+    tolerance_share: float = 0.1
     travel_span_s: float = 20.0
     move_deg: float = 4.0
+    confirm_s: float = 1.0
 
     def __post_init__(self) -> None:
-        for name in ('tolerance_deg', 'travel_span_s', 'move_deg'):
+        for name in ('tolerance_deg', 'travel_span_s', 'move_deg', 'confirm_s'):
             if not getattr(self, name) > 0:
                 raise ValueError(f'ResolutionConfig.{name} must be > 0, got {getattr(self, name)}')
         if not 0 <= self.tolerance_share < 1:
@@ -71,6 +74,8 @@ class _Open:
     offset0: float | None      # deg
     command0: float            # deg
     candidates: set[FaultType]
+    stuck_deg: float | None = None   # where a jam would hold the blade (deg)
+    against: dict[FaultType, int] | None = None   # ticks on end the estimate contradicted each
 
 
 class TypeResolver:
@@ -91,6 +96,7 @@ class TypeResolver:
         self.has_current = has_current
         self.offset_follows_motion = offset_follows_motion
         self._commands: deque[tuple[float, ...]] = deque(maxlen=max(2, round(cfg.travel_span_s * rate_hz)))
+        self._confirm = max(1, round(cfg.confirm_s * rate_hz))
         self._open: _Open | None = None
 
     def reset(self) -> None:
@@ -122,21 +128,35 @@ class TypeResolver:
         """
         op = self._open
         if op is None or (op.fin, op.sign) != (fin, sign):
-            op = self._open = _Open(fin, sign, t, offset_deg, command_deg, self._initial(fin, offset_deg, command_deg,
-                                                                                          flow_deg))
+            op = self._open = _Open(fin, sign, t, offset_deg, command_deg,
+                                    self._initial(fin, offset_deg, command_deg, flow_deg),
+                                    None if offset_deg is None else command_deg + offset_deg, {})
         cands = op.candidates
         if len(cands) > 1:
             if self.has_current and blade_loaded:
                 cands.discard(FaultType.BLADE_OFF)
-            moved = command_deg - op.command0
-            if (self.offset_follows_motion and abs(moved) >= self.config.move_deg and offset_deg is not None
-                    and op.offset0 is not None):
-                if abs(offset_deg - op.offset0) < abs(moved) / 2:      # the offset stayed: a stuck offset
-                    cands.intersection_update({FaultType.DEFLECTION})
-                elif abs(offset_deg - (op.offset0 - moved)) < abs(moved) / 2:
-                    cands.discard(FaultType.DEFLECTION)                # it followed the command
+            if self.offset_follows_motion and offset_deg is not None:
+                # the estimate follows the blade: drop what it keeps contradicting
+                tol = self._tolerance(offset_deg)
+                self._contradict(op, FaultType.BLADE_OFF, abs(offset_deg + command_deg + flow_deg) > tol)
+                if op.stuck_deg is not None:
+                    self._contradict(op, FaultType.JAM, abs(command_deg + offset_deg - op.stuck_deg) > tol)
+                moved = command_deg - op.command0
+                if abs(moved) >= self.config.move_deg and op.offset0 is not None:
+                    if abs(offset_deg - op.offset0) < abs(moved) / 2:      # the offset stayed: a stuck offset
+                        cands.intersection_update({FaultType.DEFLECTION})
+                    elif abs(offset_deg - (op.offset0 - moved)) < abs(moved) / 2:
+                        cands.discard(FaultType.DEFLECTION)                # it followed the command
         order = (FaultType.JAM, FaultType.BLADE_OFF, FaultType.DEFLECTION)
         return tuple(c for c in order if c in cands) or (FaultType.DEFLECTION,)
+
+    def _contradict(self, op: _Open, kind: FaultType, contradicted: bool) -> None:
+        if kind not in op.candidates:
+            return
+        n = op.against.get(kind, 0) + 1 if contradicted else 0
+        op.against[kind] = n
+        if n >= self._confirm and len(op.candidates) > 1:
+            op.candidates.discard(kind)
 
     def _initial(self, fin: str, offset: float | None, command: float, flow: float) -> set[FaultType]:
         cands = {FaultType.DEFLECTION}
@@ -147,10 +167,14 @@ class TypeResolver:
         tol = self._tolerance(offset)
         if abs(offset + command + flow) <= tol:          # as if the fin made no lift
             cands.add(FaultType.BLADE_OFF)
+        # a jam holds the blade where it stuck, so its angle (command + offset now) must be one
+        # the fin was commanded to lately
         i = FINS.index(fin)
-        travel = (max(abs(c[i] - command) for c in self._commands) if self._commands else 0.0)
-        if not self.has_current and abs(offset) <= travel + tol:
-            cands.add(FaultType.JAM)
+        if not self.has_current and self._commands:
+            stuck = command + offset
+            seen = [c[i] for c in self._commands]
+            if min(seen) - tol <= stuck <= max(seen) + tol:
+                cands.add(FaultType.JAM)
         return cands
 
     def release(self) -> None:

@@ -113,8 +113,16 @@ def detection_vehicle(config: Config):
                                name=config.name if config.roll_control else v.name)
 
 
+def train_bags_task(args: tuple[str, str, bool]) -> dict[str, Any]:
+    """Worker: simulate the training missions of a variant (before any model of it is trained)."""
+    config_name, work, quick = args
+    config = CONFIG_BY_NAME[config_name]
+    bags = [str(simulate(r, config, Path(work) / 'train_bags' / config.name / r.label)) for r in train_runs(quick)]
+    return {'config': config_name, 'bags': bags}
+
+
 def train_task(args: tuple[str, str, bool, str, int]) -> dict[str, Any]:
-    """Worker: simulate the training missions of a variant and train one model; return its summary."""
+    """Worker: train one model of a variant on its training missions; return its summary."""
     _quiet_worker()
     from rudder_fd.training import Method, train_model
 
@@ -247,6 +255,10 @@ def evaluate(options: Options, work: Path, out: Path, log: Callable[[str], None]
     methods = ('svd-lstm', 'lstm', 'rls') if not options.quick else ('svd-lstm', 'rls')
     table5_config = configs[0].name
     log(f'[train] {len(configs)} vehicle variant(s), {epochs} epochs')
+    bag_tasks = [(train_bags_task, (c.name, str(work), options.quick),
+                  work / 'results' / 'train_bags' / f'{c.name}.json',
+                  _key('train bags', sim_hash, c.name, options.quick)) for c in configs]
+    _run_all(bag_tasks, options.workers, log)       # first, so no two trainings simulate the same bag
     train_tasks = []
     for c in configs:
         for method in (methods if c.name == table5_config else ('svd-lstm',)):

@@ -204,7 +204,7 @@ class _TickView:
 def train_model(bags: Sequence[Path], out: Path, vehicle: DetectionVehicle, *, method: Method = Method.SVD_LSTM,
                 epochs: int = 500, seed: int = 0, rate_hz: float = 10.0, window: int = 20,
                 val_fraction: float = 0.2, progress: bool | Callable[..., None] = True,
-                options: InputOptions | None = None, namespace: str = '/') -> TrainSummary:
+                options: InputOptions | None = None, namespace: str = '/', threads: int = 2) -> TrainSummary:
     """Fit, calibrate and save a model from healthy bags; see the module docstring."""
     import time
 
@@ -226,7 +226,7 @@ def train_model(bags: Sequence[Path], out: Path, vehicle: DetectionVehicle, *, m
         warnings: tuple[str, ...] = ()
     else:
         trained = train_lstm(pairs, FEATURE_NAMES, window=window, epochs=epochs, seed=seed,
-                             val_fraction=val_fraction, progress=progress)
+                             val_fraction=val_fraction, progress=progress, max_threads=threads)
         warnings = trained.warnings
     cut = [int(math.floor(len(s) * (1.0 - val_fraction))) for s in segments]
     calib_segments = [s.tail(c) for s, c in zip(segments, cut) if len(s) - c > window + 30]

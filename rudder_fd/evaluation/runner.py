@@ -134,7 +134,7 @@ def train_task(args: tuple[str, str, bool, str, int]) -> dict[str, Any]:
     path.parent.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     s = train_model(bags, path, detection_vehicle(config), method=Method(method), epochs=epochs, seed=0,
-                    progress=False)
+                    progress=False, threads=1)      # one thread per worker: the workers fill the cores
     return {'config': config.name, 'method': method, 'path': str(path), 'elapsed_s': time.perf_counter() - start,
             'sigma': s.sigma, 'validation': s.metrics, 'warnings': list(s.warnings)}
 

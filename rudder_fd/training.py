@@ -6,7 +6,7 @@
    (so training and monitoring see the same denoising, derivatives and regressors), cut
    into contiguous segments at resets and stale inputs;
 2. the predictor is fitted: SVD-LSTM (denoised features, the paper's method), LSTM (raw
-   features) or RLS (raw features, forgetting factor);
+   features) or RLS (raw features, lambda = 1: fitted once and frozen);
 3. the threshold is calibrated on the held-out tail of every segment (the predictor's
    validation data): residuals of all four channels through the monitor's own residual
    engine, 1.96 sigma (Eq. 13), Lilliefors check (Algorithm 1);

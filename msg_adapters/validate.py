@@ -345,17 +345,19 @@ class InputAdapter:
         The sample (t in s on the shared :class:`TimeBase`), or None; either way counted in
         :attr:`counters`, and a drop's reason in :attr:`last_error`.
         """
-        counters = self.counters
-        counters.received += 1
+        self.counters.received += 1
         try:
             sample, stamp, jumped = self._convert(msg, receive_ns)
         except Exception as exc:  # noqa: BLE001 -- by contract: count and drop, never raise
             self._count_drop(exc)
             return None
-        self._prev_ns = stamp
+        return self._accept(sample, stamp, jumped)
+
+    def _accept(self, sample: Sample, stamp_ns: int, jumped: bool) -> Sample:
+        self._prev_ns = stamp_ns
         if jumped:
-            counters.time_jumps += 1
-        counters.accepted += 1
+            self.counters.time_jumps += 1
+        self.counters.accepted += 1
         return sample
 
     def _convert(self, msg: Any, receive_ns: int) -> tuple[Sample, int, bool]:
@@ -407,8 +409,7 @@ class InputAdapter:
             except struct.error:
                 kind = None
             if kind == _LITTLE_ENDIAN and (sec or nanosec) and 0 <= nanosec < _NS_PER_S:
-                counters = self.counters
-                counters.received += 1
+                self.counters.received += 1
                 try:
                     sample = fast(raw)
                     if not _sample_finite(sample):
@@ -418,11 +419,7 @@ class InputAdapter:
                 except Exception as exc:  # noqa: BLE001 -- by contract: count and drop, never raise
                     self._count_drop(exc)
                     return None
-                self._prev_ns = stamp_ns
-                if jumped:
-                    counters.time_jumps += 1
-                counters.accepted += 1
-                return self._signed(sample)
+                return self._accept(self._signed(sample), stamp_ns, jumped)
         try:
             msg = convert.TYPESTORE.deserialize_cdr(raw, self.msg_type)
         except Exception as exc:  # noqa: BLE001 -- SerdeError and whatever garbage provokes

@@ -1,21 +1,7 @@
 """Fault events and the diagnosis latch; types, levels and actions come from :mod:`rudder_fd.faults`.
 
-Table 1 of the paper:
-
-============  ===============================================  ==========================================
-Fault state   Fault types                                      Recovery operation
-============  ===============================================  ==========================================
-Normal        rudder healthy                                   continue to work
-Small         blade deflection failure or surface damage       continue to work and wait for the
-                                                               emergent cooperation
-Middle        the rudder blade falls off                       continue to work and let the AUV surface
-                                                               using the thrusters
-Large         rudder jam                                       turn off the power supply and let the AUV
-                                                               surface using its own buoyancy
-============  ===============================================  ==========================================
-
-Loss of effectiveness (blade damage) is reported as a deflection, as the paper does ("no
-distinction will be made").
+Table 1 of the paper (fault types, levels and recovery actions) is written down once, in
+:mod:`rudder_fd.faults`; this module holds what the monitor makes of it over time.
 """
 from __future__ import annotations
 

@@ -102,7 +102,7 @@ def test_cusum_validates():
 # -- rudder current ---------------------------------------------------------------------------
 
 IDLE, GAIN = 0.05, 0.4345  # A; A per (m/s)^2 per rad: 3 A/(N m) * 0.012 m * 12.07 kg/m (Sailfish-210)
-MODEL = CurrentLoadModel(FINS, (IDLE,) * 4, (GAIN,) * 4, (0.01,) * 4, (1000,) * 4, (0.03,) * 4, (1.0,) * 4)
+MODEL = CurrentLoadModel(FINS, (IDLE,) * 4, (GAIN,) * 4, (0.01,) * 4, (1000,) * 4, (0.01,) * 4, (1.0,) * 4)
 
 
 def _run(det, currents, commands, speed=2.0, t0=0.0):
@@ -179,15 +179,15 @@ def test_blade_off_not_judged_when_expected_load_is_below_the_floor():
     n = 300
     cur = IDLE + rng.normal(0.0, 0.01, (n, 4))
     states = _run(CurrentFaultDetector(RATE, stall_a=2.5, load_model=MODEL), cur, _step_command(n, 1.0))
-    assert all(s == (None,) * 4 for s in states)  # expected load 0.03 A < 0.05 A floor
+    assert all(s == (None,) * 4 for s in states)  # expected load 0.03 A < 6 x 0.01 A sensor noise
 
 
-def test_blade_off_needs_expected_load_well_above_model_spread():
-    noisy = CurrentLoadModel(FINS, (IDLE,) * 4, (GAIN,) * 4, (0.1,) * 4, (1000,) * 4, (0.03,) * 4, (1.0,) * 4)
+def test_blade_off_needs_expected_load_well_above_the_sensor_noise():
+    noisy = CurrentLoadModel(FINS, (IDLE,) * 4, (GAIN,) * 4, (0.1,) * 4, (1000,) * 4, (0.1,) * 4, (1.0,) * 4)
     n = 300
     cur = np.full((n, 4), IDLE)
     states = _run(CurrentFaultDetector(RATE, stall_a=2.5, load_model=noisy), cur, _step_command(n, 15.0))
-    assert all(s[3] is None for s in states)  # expected 0.45 A < 5 x 0.1 A
+    assert all(s[3] is None for s in states)  # expected 0.45 A < 6 x 0.1 A
 
 
 def test_frequent_command_changes_keep_blade_off_undecided():
@@ -257,7 +257,7 @@ def test_current_levels_are_fitted_not_copied():
     speed = np.full(n, 2.0)
     cur = 0.08 + 0.02 * 4.0 * np.abs(cmd) + rng.normal(0, 0.01, (n, 4))
     model = fit_current_model(cur, cmd, speed, rate_hz=RATE)
-    assert all(0.005 < u < 0.05 for u in model.unloaded_load_a)
+    assert all(0.005 < u < 0.02 for u in model.noise_a)      # the sensor's 0.01 A
     assert all(0.08 < p < 0.2 for p in model.peak_current_a)
     assert CurrentLoadModel.from_dict(json.loads(json.dumps(model.to_dict()))) == model
     det = CurrentFaultDetector(RATE, load_model=model)          # the vehicle file gives no stall current

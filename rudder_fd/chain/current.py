@@ -13,11 +13,6 @@ from rudder_fd.fins import FINS
 from rudder_fd.chain.current_model import _EPS_S, CurrentLoadModel, _positive
 
 
-BLADELESS_MARGIN = 1.5
-"""A lost blade draws at most this many times the fitted unloaded level above idle (its noise
-spread is that of the healthy unloaded servo)."""
-
-
 @dataclass(frozen=True, slots=True)
 class CurrentEvidence:
     """A current-based finding on one fin.
@@ -44,16 +39,15 @@ class CurrentFaultDetector:
       ``jam_over_peak`` times the largest current a healthy servo drew (fitted, in the model).
       Start transients (about 1 A on the Sailfish-210) stay far below either.
     * Blade off: the measured *load* current ``I - c0`` stays below ``blade_off_ratio`` times
-      the load the fin should carry, and below what a healthy servo draws unloaded (fitted),
-      for ``blade_off_hold_s``. What the fin should carry comes from its pair partner (the fin
-      the autopilot moves with it): that fin's load scaled by the two blades' angles of attack,
-      since both see the same water and flow the sensors cannot see (waves) moves both alike.
-      Both blades must be clearly loaded (``min_angle_deg``), clear of stall (at most
-      ``max_angle_share`` of the fin limit) and comparable (angles within a factor of
-      ``max_angle_ratio``). Without a partner the load model's ``c1 V^2 |alpha|`` is used. A
-      tick only counts when the expected load is clearly measurable: ``min_expected_sigmas``
-      times the load model's residual std and ``min_expected_unloaded`` times the unloaded
-      level. Ticks within ``transient_s`` of a command change larger than ``transient_deg`` are
+      the load the fin should carry for ``blade_off_hold_s``. What the fin should carry comes
+      from its pair partner (the fin the autopilot moves with it): that fin's load scaled by
+      the two blades' angles of attack, since both see the same water and flow the sensors
+      cannot see (currents, waves) moves both alike. Both blades must be clearly loaded
+      (``min_angle_deg``), clear of stall (at most ``max_angle_share`` of the fin limit) and
+      comparable (angles within a factor of ``max_angle_ratio``), and the partner must not be
+      stalled itself (its current within the healthy peak). Without a partner the load model's
+      ``c1 V^2 |alpha|`` is used. A tick only counts when the expected load is clearly
+      measurable: ``min_expected_sigmas`` times the current sensor's fitted noise. Ticks within ``transient_s`` of a command change larger than ``transient_deg`` are
       skipped (the start spike is there even without a blade, and the servo has not reached
       the command yet). A tick that cannot be judged interrupts a run that has not yet been
       held long enough; once detected, the finding stands until a judged tick contradicts it.
@@ -69,7 +63,7 @@ class CurrentFaultDetector:
     jam_hold_s : how long the stall current must last (s)
     blade_off_hold_s : how long the missing load must last (s)
     blade_off_ratio : measured / expected load below which the blade is taken as gone
-    min_expected_sigmas, min_expected_unloaded : the measurability of the expected load
+    min_expected_sigmas : the measurability of the expected load (in sensor noise sigmas)
     transient_deg : command change per tick that starts a transient (deg)
     transient_s : length of the skipped transient (s)
     partners : per fin, its pair partner (from the fitted allocation), or None
@@ -80,7 +74,7 @@ class CurrentFaultDetector:
                  stall_a: float | None = None, fin_max_deg: float = 40.0, stall_fraction: float = 0.9,
                  jam_over_peak: float = 2.0, jam_hold_s: float = 2.0,
                  blade_off_hold_s: float = 1.5, blade_off_ratio: float = 0.3,
-                 min_expected_sigmas: float = 5.0, min_expected_unloaded: float = 3.0,
+                 min_expected_sigmas: float = 6.0,
                  transient_deg: float = 1.0, transient_s: float = 0.5,
                  partners: Sequence[int] | None = None, min_angle_deg: float = 3.0,
                  max_angle_share: float = 0.5, max_angle_ratio: float = 2.0) -> None:
@@ -100,10 +94,8 @@ class CurrentFaultDetector:
         self.jam_hold_s = _positive('CurrentFaultDetector: jam_hold_s', jam_hold_s)
         self.blade_off_hold_s = _positive('CurrentFaultDetector: blade_off_hold_s', blade_off_hold_s)
         self.blade_off_ratio = float(blade_off_ratio)
-        for name, value in (('min_expected_sigmas', min_expected_sigmas),
-                            ('min_expected_unloaded', min_expected_unloaded)):
-            if not (math.isfinite(value) and value >= 0):
-                raise ValueError(f'CurrentFaultDetector: {name} must be >= 0, got {value}')
+        if not (math.isfinite(min_expected_sigmas) and min_expected_sigmas >= 0):
+            raise ValueError(f'CurrentFaultDetector: min_expected_sigmas must be >= 0, got {min_expected_sigmas}')
         self.transient_rad = math.radians(_positive('CurrentFaultDetector: transient_deg', transient_deg))
         self.transient_s = _positive('CurrentFaultDetector: transient_s', transient_s)
         self.load_model = load_model
@@ -116,9 +108,8 @@ class CurrentFaultDetector:
         if load_model is not None:
             self._idle = list(load_model.idle_a)
             self._gain = list(load_model.gain)
-            self._unloaded = list(load_model.unloaded_load_a)
-            self._floor = [max(min_expected_sigmas * s, min_expected_unloaded * u, 1e-6)
-                           for s, u in zip(load_model.residual_std_a, load_model.unloaded_load_a)]
+            self._peak = list(load_model.peak_current_a)
+            self._floor = [max(min_expected_sigmas * s, 1e-3) for s in load_model.noise_a]
         self.reset()
 
     def reset(self) -> None:
@@ -130,6 +121,7 @@ class CurrentFaultDetector:
         self._blade_onset: list[float | None] = [None] * n
         self._state: list[CurrentEvidence | None] = [None] * n
         self._loaded_t = [-math.inf] * n         # last judged tick with the blade clearly loaded (s)
+        self._pair: list[tuple[float, float] | None] = [None] * n   # (measured load, partner load per rad)
         self._last_t = -math.inf
 
     @property
@@ -171,6 +163,7 @@ class CurrentFaultDetector:
                     self._quiet_from[i] = t + self.transient_s
                 self._prev_cmd[i] = cmd
             state = self._state[i]
+            self._pair[i] = None
             # jam: stall current held
             if math.isfinite(amps) and amps >= self._jam_level[i]:
                 onset = self._jam_onset[i]
@@ -197,16 +190,21 @@ class CurrentFaultDetector:
                 other, other_cmd = float(currents[j]), float(commands[j])
                 partner_blade = other_cmd + (offsets[j] if offsets is not None else 0.0)
                 a, b = abs(blade), abs(partner_blade)
-                own = (other - self._idle[j]) * a / max(b, 1e-3)
-                if (quiet and math.isfinite(other) and t >= self._quiet_from[j] - _EPS_S
-                        and min(a, b) >= self.partner_min_angle_rad and max(a, b) <= self.partner_max_angle_rad
-                        and max(a, b) <= self.max_angle_ratio * min(a, b) and own >= self._floor[i]):
-                    expected = own
-                    judged = True
+                partner_ok = (math.isfinite(other) and t >= self._quiet_from[j] - _EPS_S and other <= self._peak[j]
+                              and self.partner_min_angle_rad <= b <= self.partner_max_angle_rad
+                              and (self._state[j] is None or self._state[j].type is not FaultType.JAM))
+                if partner_ok and quiet:
+                    per_rad = (other - self._idle[j]) / b
+                    self._pair[i] = (amps - self._idle[i], per_rad)
+                    own = per_rad * a
+                    if (self.partner_min_angle_rad <= a <= self.partner_max_angle_rad
+                            and max(a, b) <= self.max_angle_ratio * min(a, b) and own >= self._floor[i]):
+                        expected = own
+                        judged = True
             if not judged:
                 self._blade_onset[i] = None
                 continue
-            if (amps - self._idle[i]) < min(self.blade_off_ratio * expected, BLADELESS_MARGIN * self._unloaded[i]):
+            if (amps - self._idle[i]) < self.blade_off_ratio * expected:
                 onset = self._blade_onset[i]
                 if onset is None:
                     onset = self._blade_onset[i] = t
@@ -218,6 +216,14 @@ class CurrentFaultDetector:
                 if amps - self._idle[i] >= self.blade_present_ratio * expected:
                     self._loaded_t[i] = t
         return tuple(self._state)
+
+    def pair_evidence(self, fin: str) -> tuple[float, float, float] | None:
+        """This tick's load evidence of ``fin`` from its pair partner: (measured load (A), the
+        partner's load per radian of angle of attack (A/rad), the measurability floor (A)), or
+        None when the partner cannot say (no partner, transient, stalled or unloaded partner)."""
+        i = FINS.index(fin)
+        pair = self._pair[i]
+        return None if pair is None else (pair[0], pair[1], self._floor[i])
 
     def blade_loaded_since(self, fin: str, t0: float) -> bool:
         """True if a judged tick at or after ``t0`` showed ``fin``'s blade carrying its load

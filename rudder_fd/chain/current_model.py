@@ -43,9 +43,9 @@ class CurrentLoadModel:
     gain : (4,) ``c1`` per fin (A per (m/s)^2 per rad), > 0
     residual_std_a : (4,) standard deviation of the fit residual per fin (A)
     n_samples : (4,) samples the fit used per fin
-    unloaded_load_a : (4,) what a healthy servo draws above ``c0`` when its blade carries
-        almost no load (``V^2 |alpha|`` in the lowest tenth): the 99th percentile. A lost blade
-        draws no more than that whatever its command (A)
+    noise_a : (4,) the current sensor's tick-to-tick noise, 1 sigma (A): robust spread of the
+        differences of consecutive quiet ticks over sqrt 2, so slow load changes do not count.
+        A load is measurable when it stands several of these above zero
     peak_current_a : (4,) the largest current a healthy servo drew outside start transients,
         99.9th percentile (A): a jam's stall current stands far above it
     """
@@ -55,7 +55,7 @@ class CurrentLoadModel:
     gain: tuple[float, ...]
     residual_std_a: tuple[float, ...]
     n_samples: tuple[int, ...]
-    unloaded_load_a: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0)
+    noise_a: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0)
     peak_current_a: tuple[float, ...] = (math.inf, math.inf, math.inf, math.inf)
 
     def __post_init__(self) -> None:
@@ -83,7 +83,7 @@ class CurrentLoadModel:
                 'gain': [float(v) for v in self.gain],
                 'residual_std_a': [float(v) for v in self.residual_std_a],
                 'n_samples': [int(v) for v in self.n_samples],
-                'unloaded_load_a': [float(v) for v in self.unloaded_load_a],
+                'noise_a': [float(v) for v in self.noise_a],
                 'peak_current_a': [float(v) for v in self.peak_current_a]}
 
     @classmethod
@@ -95,7 +95,7 @@ class CurrentLoadModel:
                        gain=tuple(float(v) for v in data['gain']),
                        residual_std_a=tuple(float(v) for v in data['residual_std_a']),
                        n_samples=tuple(int(v) for v in data['n_samples']),
-                       unloaded_load_a=tuple(float(v) for v in data['unloaded_load_a']),
+                       noise_a=tuple(float(v) for v in data['noise_a']),
                        peak_current_a=tuple(float(v) for v in data['peak_current_a']))
         except KeyError as exc:
             raise ModelError(f'current load model: missing key {exc.args[0]!r}') from None
@@ -168,7 +168,7 @@ def fit_current_model(currents: np.ndarray, commands: np.ndarray, speed: np.ndar
     skip = transient_mask(np.nan_to_num(cmd), rate_hz, transient_deg, transient_s)
     alpha = cmd + (np.zeros_like(cmd) if flow is None else np.asarray(flow, dtype=float))
     ok = np.isfinite(cur) & np.isfinite(alpha) & np.isfinite(spd)[:, None] & ~skip
-    idle, gain, std, count, unloaded, peak = [], [], [], [], [], []
+    idle, gain, std, count, noise, peak = [], [], [], [], [], []
     for i, fin in enumerate(FINS):
         m = ok[:, i]
         x = spd[m] ** 2 * np.abs(alpha[m, i])
@@ -186,7 +186,9 @@ def fit_current_model(currents: np.ndarray, commands: np.ndarray, speed: np.ndar
         gain.append(float(c1))
         std.append(float(np.sqrt(np.sum(res ** 2) / max(1, x.size - 2))))
         count.append(int(x.size))
-        low = x <= np.quantile(x, 0.1)
-        unloaded.append(max(0.0, float(np.quantile(y[low] - c0, 0.99))))
+        both = m[1:] & m[:-1]                      # consecutive quiet ticks
+        diffs = np.diff(cur[:, i])[both]
+        mad = float(np.median(np.abs(diffs - np.median(diffs)))) if diffs.size else 0.0
+        noise.append(1.4826 * mad / math.sqrt(2.0))
         peak.append(float(np.quantile(y, 0.999)))
-    return CurrentLoadModel(FINS, tuple(idle), tuple(gain), tuple(std), tuple(count), tuple(unloaded), tuple(peak))
+    return CurrentLoadModel(FINS, tuple(idle), tuple(gain), tuple(std), tuple(count), tuple(noise), tuple(peak))

@@ -33,6 +33,9 @@ from rudder_fd.fins import FINS
 from rudder_fd.vehicle import G, SensorAccuracy
 from rudder_fd.chain.synchronizer import Frame
 
+CURRENT_TIME_S: Final[float] = 60.0
+"""Ocean currents change over minutes or longer (s); see :meth:`FeatureFrontEnd._flow`."""
+
 RAW_CHANNELS: Final[tuple[str, ...]] = (
     'u', 'v', 'w', 'p', 'q', 'r', 'roll', 'pitch', 'fx', 'fy', 'fz', 'n')
 """Sensor channels that are denoised, in this order."""
@@ -133,6 +136,7 @@ class FeatureFrontEnd:
         if self._denoiser is not None:
             self._denoiser.reset()
         self._prev_rates: tuple[float, float, float] | None = None
+        self._v_mean: float | None = None
         self.ticks = 0
 
     @property
@@ -191,9 +195,20 @@ class FeatureFrontEnd:
                             np.array(deltas), currents, self._flow(u, v, w, p, q, r))
 
     def _flow(self, u: float, v: float, w: float, p: float, q: float, r: float) -> np.ndarray:
-        """Inflow angle at each fin, atan(v_t / u_f) with v_f = nu1 + omega x r_fin (rad)."""
+        """Inflow angle at each fin, atan(v_t / u_f) with v_f = nu1 + omega x r_fin (rad).
+
+        The DVL measures velocity over ground, and the fins feel velocity through the water. A
+        vehicle holding its heading in a cross current crabs: over ground it moves sideways,
+        through the water hardly at all. So the sway velocity enters without its slow part
+        (an exponential mean over :data:`CURRENT_TIME_S`, a current's time scale); a
+        manoeuvre's sideslip is fast and stays. Heave is kept whole: the hull's steady angle
+        of attack (trim against buoyancy) is real inflow and vertical currents are weak.
+        """
         if self._fins is None:
             return np.zeros(len(FINS))
+        a = self.dt / CURRENT_TIME_S
+        self._v_mean = v if self._v_mean is None else self._v_mean + a * (v - self._v_mean)
+        v = v - self._v_mean
         out = []
         for rx, ry, rz, tx, ty, tz in self._fins:
             vx = u + q * rz - r * ry

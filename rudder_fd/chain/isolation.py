@@ -194,8 +194,13 @@ class IsolationConfig:
     """Constants of :class:`Isolator` (monitor ticks are converted with the rate).
 
     window_s : alarm ticks averaged before deciding (s)
-    baseline_span_s : command history kept for the pre-alarm baseline (s)
+    baseline_span_s : command history searched for the pre-alarm baseline (s)
+    baseline_window_s : the baseline is the mean command over the latest quasi-steady window
+        of this length (no fin spanning more than twice ``steady_deg``) ending at least
+        ``baseline_gap_s`` before the alarm: the trim before the fault, not a manoeuvre (s)
     baseline_gap_s : the baseline ends this long before the alarm, before the fault acted (s)
+    decide_within_s : a decision not reached this long after the alarm began starts over with
+        a fresh baseline (an alarm that lasts while nothing isolates is not the fault's) (s)
     min_score : smallest sign-pattern score :func:`isolate` may decide with (thresholds)
     min_offset_deg : a smaller implied offset is within the model's error (deg)
     persistence_share : share of the window's roll residuals with the mean's sign for a step
@@ -203,23 +208,37 @@ class IsolationConfig:
     fade_ratio : the window's later half must keep at least this share of the earlier half's
         mean roll residual (a transient fades; a fault does not)
     significance : a mean normalized residual beyond this is evidence (thresholds)
+    saturation_margin_deg : a fin command within this of the fin limit is saturated (deg)
+    saturation_settle_s : no decision while a fin is saturated and this long after (s): the
+        autopilot is out of its linear range (its allocation no longer predicts its
+        compensation) and the predictor extrapolates; a fault's evidence outlasts the manoeuvre
+    steady_deg : a decision needs quasi-steady commands: over the decision window no fin's
+        command spans more than this (deg). In a manoeuvre's transient the predictor's error
+        is largest and the commands say nothing of a compensation; a fault outlasts it
     """
 
     window_s: float = 1.5
-    baseline_span_s: float = 12.0
+    baseline_span_s: float = 60.0
+    baseline_window_s: float = 4.0
     baseline_gap_s: float = 2.0
+    decide_within_s: float = 10.0
     min_score: float = 1.0
     min_offset_deg: float = 3.0
     persistence_share: float = 0.9
     fade_ratio: float = 0.5
     significance: float = 1.0
+    saturation_margin_deg: float = 1.0
+    saturation_settle_s: float = 3.0
+    steady_deg: float = 4.0
 
     def __post_init__(self) -> None:
-        for name in ('window_s', 'baseline_span_s', 'baseline_gap_s', 'min_score', 'significance'):
+        for name in ('window_s', 'baseline_span_s', 'baseline_window_s', 'baseline_gap_s', 'decide_within_s',
+                     'min_score', 'significance',
+                     'saturation_margin_deg', 'saturation_settle_s', 'steady_deg'):
             if not getattr(self, name) > 0:
                 raise ValueError(f'IsolationConfig.{name} must be > 0, got {getattr(self, name)}')
-        if not self.baseline_span_s > self.baseline_gap_s:
-            raise ValueError('IsolationConfig: baseline_span_s must exceed baseline_gap_s')
+        if not self.baseline_span_s > self.baseline_gap_s + self.baseline_window_s:
+            raise ValueError('IsolationConfig: baseline_span_s must exceed baseline_gap_s + baseline_window_s')
         if not 0 <= self.min_offset_deg:
             raise ValueError(f'IsolationConfig.min_offset_deg must be >= 0, got {self.min_offset_deg}')
         for name in ('persistence_share', 'fade_ratio'):
@@ -271,10 +290,16 @@ class Isolator:
         self._speed: deque[float] = deque(maxlen=n)
         self._cmd: deque[np.ndarray] = deque(maxlen=max(n + 1, round(cfg.baseline_span_s * rate_hz)))
         self._gap = round(cfg.baseline_gap_s * rate_hz)
+        self._base_n = max(1, round(cfg.baseline_window_s * rate_hz))
+        self._max_ticks = max(n + 1, round(cfg.decide_within_s * rate_hz))
+        self._saturated_rad = math.radians(max(0.0, vehicle.fins.max_deg - cfg.saturation_margin_deg))
+        self._settle = max(1, round(cfg.saturation_settle_s * rate_hz))
+        self._steady_rad = math.radians(cfg.steady_deg)
         self.reset()
 
     def reset(self) -> None:
         """Forget every window (a series restart)."""
+        self._since_saturated = self._settle
         self._z.clear()
         self._roll.clear()
         self._speed.clear()
@@ -293,6 +318,10 @@ class Isolator:
         self._roll.append(roll_residual)
         self._speed.append(speed)
         self._cmd.append(commands)
+        if float(np.max(np.abs(commands))) >= self._saturated_rad:
+            self._since_saturated = 0
+        else:
+            self._since_saturated += 1
 
     def _offset(self, fin: str, sign: int, command_amplitude: float | None) -> float | None:
         """Offset estimate (deg): from the roll balance where roll is free and lift is known, else
@@ -311,12 +340,18 @@ class Isolator:
         if self._choice is not None:
             fin, sign = self._choice
             return Candidate(fin, sign, self._offset(fin, sign, self._amplitude(fin, sign)))
+        if self._ticks == 0 and self._since_saturated < self._settle:
+            return None           # a saturated autopilot: wait for it to fly in its linear range again
         if self._ticks == 0:
-            n_base = len(self._cmd) - self._gap
-            self._base = np.mean(np.array(list(self._cmd)[:n_base]), axis=0) if n_base > 0 else None
+            self._base = self._baseline()
         self._ticks += 1
+        if self._ticks > self._max_ticks:
+            self.release()        # nothing isolated from this alarm: start over with a fresh baseline
+            return None
         if self._ticks < self._z.maxlen:
             return None
+        if self._since_saturated < self._settle or not self._steady():
+            return None           # a manoeuvre: the evidence must outlast it
         zbar = np.mean(np.array(self._z), axis=0)
         rolls = np.array(self._roll)
         roll_significant = abs(zbar[I_ROLL]) > cfg.significance
@@ -348,6 +383,23 @@ class Isolator:
             return None
         self._choice = (fin, sign)
         return Candidate(fin, sign, offset)
+
+    def _baseline(self) -> np.ndarray | None:
+        """Mean command of the latest quasi-steady window ending ``baseline_gap_s`` or more ago, or None."""
+        cmds = np.array(self._cmd)
+        end = len(cmds) - self._gap
+        limit = 2.0 * self._steady_rad
+        while end - self._base_n >= 0:
+            window = cmds[end - self._base_n:end]
+            if np.all(np.ptp(window, axis=0) <= limit):
+                return np.mean(window, axis=0)
+            end -= max(1, self._base_n // 4)
+        return None
+
+    def _steady(self) -> bool:
+        """No fin's command spans more than ``steady_deg`` over the decision window."""
+        recent = np.array(list(self._cmd)[-self._z.maxlen:])
+        return bool(np.all(np.ptp(recent, axis=0) <= self._steady_rad))
 
     def _amplitude(self, fin: str, sign: int) -> float | None:
         """Offset (rad) whose compensation best matches the command change since the baseline."""

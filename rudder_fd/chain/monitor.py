@@ -45,6 +45,9 @@ from rudder_fd.vehicle import DetectionVehicle
 I_PITCH, I_ROLL, I_YAW_ACC, I_YAW_RATE = range(4)
 DEFLECTION_CHANNELS = (I_PITCH, I_ROLL, I_YAW_RATE)
 """Channels whose alarm starts isolation (yaw acceleration is too noisy on its own)."""
+BLADE_EVIDENCE_TICKS = 5
+"""Ticks on end the blade must carry the load its apparent offset implies before a lost blade
+is ruled out (0.5 s at 10 Hz: the current sensor's noise averages out)."""
 
 __all__ = ['CHANNELS', 'DetectorKind', 'Diagnosis', 'DeflectionAlarm', 'Monitor', 'MonitorConfig', 'Predictor',
            'ResidualEngine', 'Status', 'TickRecord']
@@ -248,6 +251,8 @@ class Monitor:
         self.resolver = TypeResolver(cfg.rate_hz, has_current=cfg.has_current,
                                      offset_follows_motion=not self.allocation.active[0] and vehicle.has_lift)
         self.latch = DiagnosisLatch(clear_s=cfg.clear_s)
+        self._blade_ticks = 0
+        self._blade_ticks_ok = False
         nan4 = (math.nan,) * 4
         self.diagnosis = Diagnosis(0.0, Status.WARMUP, None, (), nan4, nan4)
         self.ticks = 0
@@ -272,6 +277,8 @@ class Monitor:
         self.alarm.reset()
         self.isolator.reset()
         self.resolver.reset()
+        self._blade_ticks = 0
+        self._blade_ticks_ok = False
 
     def step(self, sample: Sample) -> Diagnosis:
         """Take one sample; run every monitor tick it completes; return the current diagnosis.
@@ -327,6 +334,7 @@ class Monitor:
             else:
                 self.isolator.release()
                 self.resolver.release()
+                self._blade_ticks, self._blade_ticks_ok = 0, False
         fault = self.latch.update(frame.t, current_event if current_event is not None else deflection)
         status = Status.WARMUP if not warm and fault is None else _status_of(fault)
         record = self._publish(frame.t, status, fault, (), (residual, threshold))
@@ -336,16 +344,29 @@ class Monitor:
     def _typed(self, t: float, found: Any, tf: Any) -> FaultEvent:
         """The isolator's verdict with its fault type, or unresolved among the types the evidence allows."""
         i = FINS.index(found.fin)
-        since = self.resolver.decided_at
-        loaded = (self._current is not None and since is not None
-                  and self._current.blade_loaded_since(found.fin, since))
         cands = self.resolver.decide(t, found.fin, found.sign, found.offset_deg, math.degrees(tf.commands[i]),
-                                     math.degrees(tf.flow[i]), loaded)
+                                     math.degrees(tf.flow[i]), self._blade_carries(found, tf))
         if len(cands) > 1:
             return FaultEvent.unresolved(cands, found.fin, t, found.direction, found.offset_deg)
         if cands[0] is FaultType.DEFLECTION:
             return FaultEvent.make(FaultType.DEFLECTION, found.fin, t, found.direction, found.offset_deg)
         return FaultEvent.make(cands[0], found.fin, t)
+
+    def _blade_carries(self, found: Any, tf: Any) -> bool:
+        """The fin's current shows its blade carrying the load of a deflected blade (so it is there),
+        on ``BLADE_EVIDENCE_TICKS`` ticks on end."""
+        pair = self._current.pair_evidence(found.fin) if self._current is not None else None
+        if pair is None or found.offset_deg is None:
+            self._blade_ticks = 0
+            return self._blade_ticks_ok
+        measured, per_rad, floor = pair
+        i = FINS.index(found.fin)
+        predicted = per_rad * abs(tf.commands[i] + tf.flow[i] + math.radians(found.offset_deg))
+        if predicted >= floor:
+            self._blade_ticks = self._blade_ticks + 1 if measured >= 0.5 * predicted else 0
+        if self._blade_ticks >= BLADE_EVIDENCE_TICKS:
+            self._blade_ticks_ok = True
+        return self._blade_ticks_ok
 
     def _current_event(self, t: float, tf: Any) -> FaultEvent | None:
         """The most severe current-based finding of this tick (jam > blade off), or None."""

@@ -11,7 +11,7 @@ OUT    ?= build/demo
 export AMENT_PREFIX_PATH := $(CURDIR)/$(VENV)
 export PYTHONWARNINGS := ignore::DeprecationWarning:torch.jit
 
-.PHONY: venv demo model evaluate test bench bench-node clean
+.PHONY: venv demo model evaluate evaluate-dev test bench bench-node clean
 
 venv: $(STAMP)
 
@@ -46,9 +46,13 @@ model: $(STAMP)
 	$(VENV)/bin/rudder-fd train --vehicle sailfish210 $(foreach s,$(TRAIN_SCENARIOS),--bag build/train/train_$(s)) \
 	    --out models/sailfish210.pt --epochs 500
 
-# The README's evaluation (about an hour on 2 cores); docs/evaluation.md is its output.
+# The README's evaluation: development and locked test sets, four vehicle variants (about
+# 1.5 h on 2 cores, resumable); docs/evaluation.md is its output. `make evaluate-dev` tunes.
 evaluate: $(STAMP)
-	$(VENV)/bin/rudder-fd evaluate --work build/eval --out docs
+	$(VENV)/bin/rudder-fd evaluate --set dev --set locked --work build/eval --out docs
+
+evaluate-dev: $(STAMP)
+	$(VENV)/bin/rudder-fd evaluate --set dev --work build/eval --out build/eval-dev
 
 test: $(STAMP)
 	$(PY) -m pytest -q test

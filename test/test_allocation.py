@@ -60,7 +60,8 @@ def test_roll_held_in_the_data():
 @pytest.mark.parametrize('fin', FINS)
 @pytest.mark.parametrize('sign', (1, -1))
 def test_isolation_from_the_compensation_alone_when_roll_is_held(fin, sign):
-    """No roll residual (the autopilot holds roll); the command change decides."""
+    """No roll residual, no roll angle change (the autopilot holds roll); the command change decides,
+    its roll part giving the roll moment's sign."""
     basis = moment_basis(D)
     alloc = fit_allocation(_commands(np.linalg.pinv(basis), roll=True), D, controls_roll=True)
     vehicle = dataclasses.replace(VEHICLE, controls_roll=True)
@@ -69,12 +70,12 @@ def test_isolation_from_the_compensation_alone_when_roll_is_held(fin, sign):
     base = np.radians([2.0, 1.0, -1.0, 0.5])
     offset = np.radians(8.0)
     for _ in range(120):                               # healthy: commands wander about their trim
-        iso.observe(np.zeros(4), 0.0, 2.0, base + rng.normal(0, 0.002, 4))
+        iso.observe(np.zeros(4), 0.0, 2.0, base + rng.normal(0, 0.002, 4), 0.0)
     answered = base + sign * offset * alloc.compensation()[:, FINS.index(fin)]
     found = None
     z = np.array([3.0, 0.2, 0.0, 0.5])                 # a pitch / yaw alarm, roll inside its band
     for _ in range(40):
-        iso.observe(z, 0.0, 2.0, answered + rng.normal(0, 0.002, 4))
+        iso.observe(z, 0.0, 2.0, answered + rng.normal(0, 0.002, 4), 0.0)   # roll held: the angle stays
         found = found or iso.isolate()
     assert found is not None and (found.fin, found.sign) == (fin, sign)
     assert found.offset_deg == pytest.approx(sign * 8.0, abs=0.5)

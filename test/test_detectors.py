@@ -102,7 +102,7 @@ def test_cusum_validates():
 # -- rudder current ---------------------------------------------------------------------------
 
 IDLE, GAIN = 0.05, 0.4345  # A; A per (m/s)^2 per rad: 3 A/(N m) * 0.012 m * 12.07 kg/m (Sailfish-210)
-MODEL = CurrentLoadModel(FINS, (IDLE,) * 4, (GAIN,) * 4, (0.01,) * 4, (1000,) * 4, (0.01,) * 4, (1.0,) * 4)
+MODEL = CurrentLoadModel(FINS, (IDLE,) * 4, (GAIN,) * 4, (0.01,) * 4, (1000,) * 4, (0.02,) * 4, (1.0,) * 4)
 
 
 def _run(det, currents, commands, speed=2.0, t0=0.0):
@@ -156,11 +156,11 @@ def test_blade_off_detected_at_15_deg_and_2_mps():
     cur[10:13, 3] += 1.0  # start spike of the commanded fin
     states = _run(CurrentFaultDetector(RATE, stall_a=2.5, load_model=MODEL), cur, _step_command(n, 15.0))
     first = next(k for k, s in enumerate(states) if s[3] is not None)
-    # step at tick 10 (1.0 s): 0.5 s transient skipped, then 1.5 s held
-    assert first == 30
+    # step at tick 10 (1.0 s): 0.5 s transient skipped, then a 1.5 s window 80 % judged
+    assert first == 26
     ev = states[first][3]
-    assert (ev.type, ev.onset_s, ev.detect_s) == (FaultType.BLADE_OFF, 1.5, 3.0)
-    assert all(s[3] is not None for s in states[30:])
+    assert (ev.type, ev.onset_s, ev.detect_s) == (FaultType.BLADE_OFF, 1.5, 2.6)
+    assert all(s[3] is not None for s in states[26:])
     assert all(s[i] is None for s in states for i in range(3))  # commanded 0: cannot judge
 
 
@@ -179,15 +179,15 @@ def test_blade_off_not_judged_when_expected_load_is_below_the_floor():
     n = 300
     cur = IDLE + rng.normal(0.0, 0.01, (n, 4))
     states = _run(CurrentFaultDetector(RATE, stall_a=2.5, load_model=MODEL), cur, _step_command(n, 1.0))
-    assert all(s == (None,) * 4 for s in states)  # expected load 0.03 A < 6 x 0.01 A sensor noise
+    assert all(s == (None,) * 4 for s in states)  # expected load 0.03 A < 3 x 0.02 A sensor noise
 
 
 def test_blade_off_needs_expected_load_well_above_the_sensor_noise():
-    noisy = CurrentLoadModel(FINS, (IDLE,) * 4, (GAIN,) * 4, (0.1,) * 4, (1000,) * 4, (0.1,) * 4, (1.0,) * 4)
+    noisy = CurrentLoadModel(FINS, (IDLE,) * 4, (GAIN,) * 4, (0.1,) * 4, (1000,) * 4, (0.2,) * 4, (1.0,) * 4)
     n = 300
     cur = np.full((n, 4), IDLE)
     states = _run(CurrentFaultDetector(RATE, stall_a=2.5, load_model=noisy), cur, _step_command(n, 15.0))
-    assert all(s[3] is None for s in states)  # expected 0.45 A < 6 x 0.1 A
+    assert all(s[3] is None for s in states)  # expected 0.45 A < 3 x 0.2 A
 
 
 def test_frequent_command_changes_keep_blade_off_undecided():

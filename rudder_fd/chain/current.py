@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -11,6 +12,11 @@ from rudder_fd.faults import FaultType
 from rudder_fd.fins import FINS
 
 from rudder_fd.chain.current_model import _EPS_S, CurrentLoadModel, _positive
+
+JUDGED_SHARE = 0.8
+"""A blade is judged over a window of ``blade_off_hold_s`` of which at least this share of the
+ticks could be judged (loads measurable, no start transient): averaging over the window keeps
+the current sensor's noise out of the verdict."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -38,8 +44,9 @@ class CurrentFaultDetector:
       ``stall_fraction`` of the servo's stall current where the vehicle file gives it, else
       ``jam_over_peak`` times the largest current a healthy servo drew (fitted, in the model).
       Start transients (about 1 A on the Sailfish-210) stay far below either.
-    * Blade off: the measured *load* current ``I - c0`` stays below ``blade_off_ratio`` times
-      the load the fin should carry for ``blade_off_hold_s``. What the fin should carry comes
+    * Blade off: over the last ``blade_off_hold_s`` the measured *load* current ``I - c0``
+      sums to less than ``blade_off_ratio`` times the load the fin should carry (a blade
+      deflected to near zero angle of attack still carries a little; a lost one none). What the fin should carry comes
       from its pair partner (the fin the autopilot moves with it): that fin's load scaled by
       the two blades' angles of attack, since both see the same water and flow the sensors
       cannot see (currents, waves) moves both alike. Both blades must be clearly loaded
@@ -47,10 +54,10 @@ class CurrentFaultDetector:
       comparable (angles within a factor of ``max_angle_ratio``), and the partner must not be
       stalled itself (its current within the healthy peak). Without a partner the load model's
       ``c1 V^2 |alpha|`` is used. A tick only counts when the expected load is clearly
-      measurable: ``min_expected_sigmas`` times the current sensor's fitted noise. Ticks within ``transient_s`` of a command change larger than ``transient_deg`` are
+      measurable: ``min_expected_sigmas`` times the current sensor's fitted noise, and a window
+      only when :data:`JUDGED_SHARE` of its ticks count. Ticks within ``transient_s`` of a command change larger than ``transient_deg`` are
       skipped (the start spike is there even without a blade, and the servo has not reached
-      the command yet). A tick that cannot be judged interrupts a run that has not yet been
-      held long enough; once detected, the finding stands until a judged tick contradicts it.
+      the command yet). Once detected, the finding stands until a judged window contradicts it.
 
     Parameters
     ----------
@@ -73,8 +80,8 @@ class CurrentFaultDetector:
     def __init__(self, rate_hz: float, *, load_model: CurrentLoadModel | None,
                  stall_a: float | None = None, fin_max_deg: float = 40.0, stall_fraction: float = 0.9,
                  jam_over_peak: float = 2.0, jam_hold_s: float = 2.0,
-                 blade_off_hold_s: float = 1.5, blade_off_ratio: float = 0.3,
-                 min_expected_sigmas: float = 6.0,
+                 blade_off_hold_s: float = 1.5, blade_off_ratio: float = 0.15,
+                 min_expected_sigmas: float = 3.0,
                  transient_deg: float = 1.0, transient_s: float = 0.5,
                  partners: Sequence[int] | None = None, min_angle_deg: float = 3.0,
                  max_angle_share: float = 0.5, max_angle_ratio: float = 2.0) -> None:
@@ -118,7 +125,8 @@ class CurrentFaultDetector:
         self._prev_cmd: list[float | None] = [None] * n
         self._quiet_from = [-math.inf] * n      # first time past the last transient (s)
         self._jam_onset: list[float | None] = [None] * n
-        self._blade_onset: list[float | None] = [None] * n
+        self._window: list[deque[tuple[bool, float, float, float]]] = [
+            deque(maxlen=max(2, round(self.blade_off_hold_s * self.rate_hz))) for _ in range(n)]
         self._state: list[CurrentEvidence | None] = [None] * n
         self._loaded_t = [-math.inf] * n         # last judged tick with the blade clearly loaded (s)
         self._pair: list[tuple[float, float] | None] = [None] * n   # (measured load, partner load per rad)
@@ -172,7 +180,7 @@ class CurrentFaultDetector:
                 if state is None or state.type is not FaultType.JAM:
                     if t - onset >= self.jam_hold_s - _EPS_S:
                         self._state[i] = CurrentEvidence(fin, FaultType.JAM, onset, t)
-                        self._blade_onset[i] = None
+                        self._window[i].clear()
                 continue
             self._jam_onset[i] = None
             if state is not None and state.type is FaultType.JAM:
@@ -190,7 +198,7 @@ class CurrentFaultDetector:
                 other, other_cmd = float(currents[j]), float(commands[j])
                 partner_blade = other_cmd + (offsets[j] if offsets is not None else 0.0)
                 a, b = abs(blade), abs(partner_blade)
-                partner_ok = (math.isfinite(other) and t >= self._quiet_from[j] - _EPS_S and other <= self._peak[j]
+                partner_ok = (math.isfinite(other) and t >= self._quiet_from[j] - _EPS_S and other < self._jam_level[j]
                               and self.partner_min_angle_rad <= b <= self.partner_max_angle_rad
                               and (self._state[j] is None or self._state[j].type is not FaultType.JAM))
                 if partner_ok and quiet:
@@ -201,20 +209,21 @@ class CurrentFaultDetector:
                             and max(a, b) <= self.max_angle_ratio * min(a, b) and own >= self._floor[i]):
                         expected = own
                         judged = True
-            if not judged:
-                self._blade_onset[i] = None
-                continue
-            if (amps - self._idle[i]) < self.blade_off_ratio * expected:
-                onset = self._blade_onset[i]
-                if onset is None:
-                    onset = self._blade_onset[i] = t
-                if state is None and t - onset >= self.blade_off_hold_s - _EPS_S:
+            window = self._window[i]
+            window.append((judged, amps - self._idle[i], expected, t) if judged else (False, 0.0, 0.0, t))
+            n_judged = sum(1 for w in window if w[0])
+            if len(window) < window.maxlen or n_judged < JUDGED_SHARE * window.maxlen:
+                continue                              # too little of the window judged: no verdict either way
+            ratio = sum(w[1] for w in window if w[0]) / sum(w[2] for w in window if w[0])
+            if ratio < self.blade_off_ratio:
+                if state is None:
+                    onset = next(w[3] for w in window if w[0])
                     self._state[i] = CurrentEvidence(fin, FaultType.BLADE_OFF, onset, t)
-            else:
-                self._blade_onset[i] = None
+            elif ratio >= self.blade_present_ratio:
                 self._state[i] = None
-                if amps - self._idle[i] >= self.blade_present_ratio * expected:
-                    self._loaded_t[i] = t
+                self._loaded_t[i] = t
+            elif state is not None and state.type is FaultType.BLADE_OFF and ratio >= 2 * self.blade_off_ratio:
+                self._state[i] = None
         return tuple(self._state)
 
     def pair_evidence(self, fin: str) -> tuple[float, float, float] | None:

@@ -261,6 +261,11 @@ class Candidate:
 
 I_PITCH, I_ROLL, I_YAW_RATE = 0, 1, 3   # residual channels (rudder_fd.chain.threshold.CHANNELS)
 
+COMPENSATION_EXCESS: Final[tuple[float, float]] = (1.5, 2.0)
+"""(share, deg): the command change attributed to a stuck offset is at most ``share * |offset|
++ deg`` (the autopilot cancels the offset's moment, no more; the rest is the offset estimate's
+error and the command noise)."""
+
 
 class Isolator:
     """Which fin and direction, from the residuals and the autopilot's compensation, tick by tick.
@@ -289,6 +294,8 @@ class Isolator:
         self._roll: deque[float] = deque(maxlen=n)
         self._speed: deque[float] = deque(maxlen=n)
         self._cmd: deque[np.ndarray] = deque(maxlen=max(n + 1, round(cfg.baseline_span_s * rate_hz)))
+        self._roll_angle: deque[float] = deque(maxlen=self._cmd.maxlen)
+        self._roll_row = allocation.basis[0] / max(float(np.linalg.norm(allocation.basis[0])), 1e-12)
         self._gap = round(cfg.baseline_gap_s * rate_hz)
         self._base_n = max(1, round(cfg.baseline_window_s * rate_hz))
         self._max_ticks = max(n + 1, round(cfg.decide_within_s * rate_hz))
@@ -304,6 +311,7 @@ class Isolator:
         self._roll.clear()
         self._speed.clear()
         self._cmd.clear()
+        self._roll_angle.clear()
         self.release()
 
     def release(self) -> None:
@@ -311,13 +319,17 @@ class Isolator:
         self._ticks = 0
         self._choice: tuple[str, int] | None = None
         self._base: np.ndarray | None = None
+        self._base_roll = (math.nan, math.nan, math.nan)
 
-    def observe(self, z: np.ndarray, roll_residual: float, speed: float, commands: np.ndarray) -> None:
-        """One warm tick: normalized residuals (4,), roll residual (rad), speed (m/s), commands (4,) (rad)."""
+    def observe(self, z: np.ndarray, roll_residual: float, speed: float, commands: np.ndarray,
+                roll: float = math.nan) -> None:
+        """One warm tick: normalized residuals (4,), roll residual (rad), speed (m/s), commands (4,) (rad),
+        measured roll angle (rad)."""
         self._z.append(z)
         self._roll.append(roll_residual)
         self._speed.append(speed)
         self._cmd.append(commands)
+        self._roll_angle.append(roll)
         if float(np.max(np.abs(commands))) >= self._saturated_rad:
             self._since_saturated = 0
         else:
@@ -369,14 +381,25 @@ class Isolator:
             fin, sign = iso.fin, iso.sign
             amplitude = self._amplitude(fin, sign)
         else:
-            roll_sign = (1 if zbar[I_ROLL] > 0 else -1) if roll_significant else 0
+            if self.roll_held:
+                # the roll residual's sign says little where roll is held; angle and roll command
+                # do. Every single-fin offset rolls the vehicle: without that, it is no fin fault
+                roll_sign = self._held_roll_sign()
+                if roll_sign == 0:
+                    return None
+            else:
+                roll_sign = (1 if zbar[I_ROLL] > 0 else -1) if roll_significant else 0
             best = None
             for (cand, cand_sign), (k, _, _) in self.polarity.items():
                 if roll_sign and k != roll_sign:
                     continue
                 amp = self._amplitude(cand, cand_sign)
+                if amp is None or not self._plausible(cand, amp):
+                    continue
                 if best is None or amp > best[0]:
                     best = (amp, cand, cand_sign)
+            if best is None:
+                return None
             amplitude, fin, sign = best
         offset = self._offset(fin, sign, amplitude)
         if offset is not None and abs(offset) < cfg.min_offset_deg:
@@ -385,16 +408,57 @@ class Isolator:
         return Candidate(fin, sign, offset)
 
     def _baseline(self) -> np.ndarray | None:
-        """Mean command of the latest quasi-steady window ending ``baseline_gap_s`` or more ago, or None."""
+        """Mean command of the latest quasi-steady window ending ``baseline_gap_s`` or more ago, or None.
+
+        Also keeps that window's roll angle (mean and spread) and roll-demand spread, the
+        reference of :meth:`_held_roll_sign`.
+        """
         cmds = np.array(self._cmd)
+        rolls = np.array(self._roll_angle)
         end = len(cmds) - self._gap
         limit = 2.0 * self._steady_rad
         while end - self._base_n >= 0:
             window = cmds[end - self._base_n:end]
             if np.all(np.ptp(window, axis=0) <= limit):
+                angles = rolls[end - self._base_n:end]
+                demand = window @ self._roll_row
+                self._base_roll = (float(np.mean(angles)), float(np.std(angles)), float(np.std(demand)))
                 return np.mean(window, axis=0)
             end -= max(1, self._base_n // 4)
         return None
+
+    def _held_roll_sign(self) -> int:
+        """Sign of the fault's roll moment where the autopilot holds roll, 0 if unclear.
+
+        A held roll still gives way partly (the roll angle moves with the moment) while the
+        autopilot's roll command opposes it: both move, the angle with the moment and the roll
+        demand against it, each measured against the baseline in units of its own spread there.
+        """
+        if self._base is None or not np.isfinite(self._base_roll[0]):
+            return 0
+        n = self._z.maxlen
+        roll_now = float(np.mean(list(self._roll_angle)[-n:]))
+        demand_now = float(np.mean(np.array(list(self._cmd)[-n:]) @ self._roll_row))
+        mean0, roll_sd, demand_sd = self._base_roll
+        floor_roll, floor_demand = math.radians(0.05), math.radians(0.05)      # AHRS / command resolution
+        k_angle = (roll_now - mean0) / max(roll_sd, floor_roll)
+        k_demand = -(demand_now - float(self._base @ self._roll_row)) / max(demand_sd, floor_demand)
+        score = k_angle + k_demand
+        if abs(score) < 2.0 * self.config.significance:
+            return 0
+        return 1 if score > 0 else -1
+
+    def _plausible(self, fin: str, amplitude: float) -> bool:
+        """Can an offset on ``fin`` have caused this much compensation? Where roll is free and lift
+        known, the roll balance sizes the offset; the autopilot does not answer with more than it
+        (:data:`COMPENSATION_EXCESS`), so a larger command change belongs to a manoeuvre."""
+        if self.roll_held:
+            return True
+        est = estimate_offset_deg(float(np.mean(self._roll)), float(np.mean(self._speed)), fin, self.vehicle)
+        if est is None:
+            return True
+        share, extra_deg = COMPENSATION_EXCESS
+        return math.degrees(amplitude) <= share * abs(est) + extra_deg
 
     def _steady(self) -> bool:
         """No fin's command spans more than ``steady_deg`` over the decision window."""

@@ -324,7 +324,7 @@ class Monitor:
         if warm:
             centred = residual - self._mean
             z = centred / threshold
-            self.isolator.observe(z, float(centred[I_ROLL]), tf.speed, tf.commands)
+            self.isolator.observe(z, float(centred[I_ROLL]), tf.speed, tf.commands, float(tf.y[1]))
             self.resolver.observe(degrees4(tf.commands))
             alarm = self.alarm.update(z)
             if any(alarm[i] for i in DEFLECTION_CHANNELS):

@@ -13,6 +13,10 @@ from rudder_fd.fins import FINS
 
 from rudder_fd.chain.current_model import _EPS_S, CurrentLoadModel, _positive
 
+PARTNER_PEAK_MARGIN = 1.5
+"""A partner drawing more than this many times the largest healthy current may be stalled
+(jammed): its load says nothing of a blade."""
+
 JUDGED_SHARE = 0.8
 """A blade is judged over a window of ``blade_off_hold_s`` of which at least this share of the
 ticks could be judged (loads measurable, no start transient): averaging over the window keeps
@@ -74,7 +78,7 @@ class CurrentFaultDetector:
     transient_deg : command change per tick that starts a transient (deg)
     transient_s : length of the skipped transient (s)
     partners : per fin, its pair partner (from the fitted allocation), or None
-    min_angle_deg, max_angle_share, max_angle_ratio : where the pair test applies
+    min_angle_deg, max_angle_share, partner_deg, partner_share : where the pair test applies
     """
 
     def __init__(self, rate_hz: float, *, load_model: CurrentLoadModel | None,
@@ -84,12 +88,13 @@ class CurrentFaultDetector:
                  min_expected_sigmas: float = 3.0,
                  transient_deg: float = 1.0, transient_s: float = 0.5,
                  partners: Sequence[int] | None = None, min_angle_deg: float = 3.0,
-                 max_angle_share: float = 0.5, max_angle_ratio: float = 2.0) -> None:
+                 max_angle_share: float = 0.5, partner_deg: float = 1.0, partner_share: float = 0.2) -> None:
         self.rate_hz = _positive('CurrentFaultDetector: rate_hz', rate_hz)
         self.partners = None if partners is None else [int(j) for j in partners]
         self.partner_min_angle_rad = math.radians(_positive('CurrentFaultDetector: min_angle_deg', min_angle_deg))
         self.partner_max_angle_rad = math.radians(max_angle_share * _positive('fin_max_deg', fin_max_deg))
-        self.max_angle_ratio = _positive('CurrentFaultDetector: max_angle_ratio', max_angle_ratio)
+        self.partner_rad = math.radians(_positive('CurrentFaultDetector: partner_deg', partner_deg))
+        self.partner_share = float(partner_share)
         # a judged tick with at least this share of the expected load shows the blade is there
         self.blade_present_ratio = 0.6
         if not 0 < stall_fraction <= 1:
@@ -139,7 +144,8 @@ class CurrentFaultDetector:
 
     def update(self, t: float, currents: Sequence[float] | np.ndarray,
                commands: Sequence[float] | np.ndarray, speed_mps: float,
-               offsets: Sequence[float] | None = None) -> tuple[CurrentEvidence | None, ...]:
+               flow: Sequence[float] | None = None,
+               known_offsets: Sequence[float] | None = None) -> tuple[CurrentEvidence | None, ...]:
         """Push one tick.
 
         Parameters
@@ -148,8 +154,9 @@ class CurrentFaultDetector:
         currents : (4,) servo currents (A), FINS order; NaN where unknown
         commands : (4,) fin commands (rad)
         speed_mps : speed through the water (m/s); NaN where unknown
-        offsets : (4,) known blade offsets (rad) of already diagnosed deflections: the blade
-            then sits at command + offset, and a blade near zero lift is not a lost blade
+        flow : (4,) inflow angle at each fin (rad), from the vehicle file's geometry; None: 0
+        known_offsets : (4,) blade offsets (rad) of already diagnosed deflections: the blade then
+            sits at command + offset, and a blade near zero lift is not a lost blade
 
         Returns
         -------
@@ -188,7 +195,9 @@ class CurrentFaultDetector:
             if self.load_model is None:
                 continue
             # blade off: load current far below what the pair partner says this blade should carry
-            blade = cmd + (offsets[i] if offsets is not None else 0.0)
+            known = 0.0 if known_offsets is None else float(known_offsets[i])
+            flow_i = 0.0 if flow is None else float(flow[i])
+            blade = cmd + flow_i + known
             expected = self._gain[i] * v2 * abs(blade)
             quiet = math.isfinite(amps) and t >= self._quiet_from[i] - _EPS_S
             judged = quiet and math.isfinite(expected) and expected >= self._floor[i]
@@ -196,17 +205,20 @@ class CurrentFaultDetector:
                 judged = False
                 j = self.partners[i]
                 other, other_cmd = float(currents[j]), float(commands[j])
-                partner_blade = other_cmd + (offsets[j] if offsets is not None else 0.0)
-                a, b = abs(blade), abs(partner_blade)
-                partner_ok = (math.isfinite(other) and t >= self._quiet_from[j] - _EPS_S and other < self._jam_level[j]
+                partner_blade = other_cmd + (0.0 if flow is None else float(flow[j]))
+                b = abs(other_cmd)
+                partner_ok = (math.isfinite(other) and t >= self._quiet_from[j] - _EPS_S
+                              and other <= PARTNER_PEAK_MARGIN * self._peak[j]
                               and self.partner_min_angle_rad <= b <= self.partner_max_angle_rad
                               and (self._state[j] is None or self._state[j].type is not FaultType.JAM))
                 if partner_ok and quiet:
-                    per_rad = (other - self._idle[j]) / b
-                    self._pair[i] = (amps - self._idle[i], per_rad)
-                    own = per_rad * a
-                    if (self.partner_min_angle_rad <= a <= self.partner_max_angle_rad
-                            and max(a, b) <= self.max_angle_ratio * min(a, b) and own >= self._floor[i]):
+                    load_j = other - self._idle[j]
+                    self._pair[i] = (amps - self._idle[i], load_j / max(abs(partner_blade), 1e-3))
+                    # both fins see the same water: commanded alike, they carry alike whatever the
+                    # inflow the sensors cannot see; a known offset scales by the angles of attack
+                    close = abs(other_cmd - cmd) <= max(self.partner_rad, self.partner_share * b)
+                    own = load_j if known == 0.0 else load_j * abs(blade) / max(abs(partner_blade), 1e-3)
+                    if close and own >= self._floor[i]:
                         expected = own
                         judged = True
             window = self._window[i]

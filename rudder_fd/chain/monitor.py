@@ -369,14 +369,29 @@ class Monitor:
         return self._blade_ticks_ok
 
     def _current_event(self, t: float, tf: Any) -> FaultEvent | None:
-        """The most severe current-based finding of this tick (jam > blade off), or None."""
+        """The most severe current-based finding of this tick (jam > blade off), or None.
+
+        A diagnosed stuck offset (resolved, or still open between offset and lost blade) tells the
+        current rules where its blade sits. A lost-blade finding on a fin whose diagnosed offset
+        puts its blade near zero angle of attack is explained by both: it stays unresolved.
+        """
         latched = self.latch.latched
-        offsets = tf.flow.copy()
-        if (latched is not None and latched.type is FaultType.DEFLECTION
+        known = np.zeros(len(FINS))
+        offset = None
+        if (latched is not None and FaultType.DEFLECTION in latched.candidates
                 and latched.offset_deg_est is not None):
-            offsets[FINS.index(latched.fin)] += math.radians(latched.offset_deg_est)
-        evidence = self._current.update(t, tf.currents, tf.commands, tf.speed, offsets)
-        return _most_severe(evidence)
+            offset = latched.offset_deg_est
+            known[FINS.index(latched.fin)] = math.radians(offset)
+        evidence = self._current.update(t, tf.currents, tf.commands, tf.speed, tf.flow, known)
+        event = _most_severe(evidence)
+        if (event is not None and event.type is FaultType.BLADE_OFF and offset is not None
+                and event.fin == latched.fin):
+            i = FINS.index(event.fin)
+            blade_deg = math.degrees(tf.commands[i] + tf.flow[i]) + offset
+            if abs(blade_deg) <= self.resolver.tolerance(offset):
+                return FaultEvent.unresolved((FaultType.BLADE_OFF, FaultType.DEFLECTION), event.fin, t,
+                                             latched.direction, offset)
+        return event
 
     def _publish(self, t: float, status: Status, fault: FaultEvent | None, stale: tuple[str, ...],
                  values: tuple[np.ndarray, np.ndarray] | None) -> Diagnosis:

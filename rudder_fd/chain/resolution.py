@@ -107,6 +107,10 @@ class TypeResolver:
         """Every warm tick: the fin commands (deg, FINS order)."""
         self._commands.append(commands_deg)
 
+    def tolerance(self, offset_deg: float) -> float:
+        """How far (deg) an apparent offset may lie from a hypothesis' prediction and still fit it."""
+        return self._tolerance(offset_deg)
+
     def _tolerance(self, offset: float) -> float:
         return max(self.config.tolerance_deg, self.config.tolerance_share * abs(offset))
 

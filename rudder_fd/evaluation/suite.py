@@ -31,7 +31,7 @@ DEV_SEED: Final[int] = 10_000
 LOCKED_SEED: Final[int] = 50_000
 
 TRAIN_SCENARIOS: Final[tuple[str, ...]] = ('healthy_survey', 'healthy_turns', 'healthy_zigzag',
-                                           'healthy_depth_changes', 'healthy_rough', 'healthy_combined')
+                                           'healthy_depth_changes', 'healthy_rough', 'healthy_combined', 'healthy_mixed')
 TRAIN_DURATION_S: Final[float] = 900.0
 
 WINDOW_S: Final[float] = 60.0

@@ -116,3 +116,13 @@ def test_quick_evaluation_writes_results_and_resumes(tmp_path, capsys):
     assert main(args) == 0          # everything cached: nothing is simulated or analyzed again
     out = capsys.readouterr().out
     assert 'to run' not in out
+
+
+def test_a_bad_parameter_file_stops_evaluate_before_any_work(tmp_path, capsys):
+    bad = tmp_path / 'p.yaml'
+    bad.write_text('/**:\n  ros__parameters:\n    clear_s: -1.0\n')
+    assert main(['evaluate', '--quick', '--params-file', str(bad), '--work', str(tmp_path / 'w'),
+                 '--out', str(tmp_path / 'o')]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith('ERROR: ') and 'clear_s' in err and err.count('\n') == 1
+    assert not (tmp_path / 'w' / 'train_bags').exists()

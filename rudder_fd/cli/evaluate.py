@@ -41,6 +41,9 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument('--workers', type=int, default=os.cpu_count() or 1,
                    help='parallel simulations / analyses (default: the core count, %(default)s)')
     p.add_argument('--keep-bags', action='store_true', help='keep the fault and healthy bags (several GB)')
+    p.add_argument('--params-file', type=Path, metavar='YAML',
+                   help="the node's parameter file: detector settings (and inputs) the analyses use, as the node "
+                        'would (the simulated bags have the default topics)')
     return p
 
 
@@ -54,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
         raise RudderFdError(f'--workers must be >= 1, got {args.workers}')
     options = Options(sets=tuple(dict.fromkeys(args.sets or ['dev'])),
                       configs=tuple(dict.fromkeys(args.configs or list(CONFIG_BY_NAME))),
-                      quick=args.quick, workers=args.workers, keep_bags=args.keep_bags)
+                      quick=args.quick, workers=args.workers, keep_bags=args.keep_bags, params_file=args.params_file)
     evaluate(options, args.work, args.out, log=lambda line: print(line, flush=True))
     print(f'wrote {args.out / "evaluation.json"} and {args.out / "evaluation.md"}')
     return 0

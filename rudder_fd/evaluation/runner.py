@@ -139,7 +139,16 @@ def train_task(args: tuple[str, str, bool, str, int]) -> dict[str, Any]:
             'sigma': s.sigma, 'validation': s.metrics, 'warnings': list(s.warnings)}
 
 
-def run_task(args: tuple[Run, str, str, str, dict[str, str], tuple[tuple[str, str], ...], bool]) -> dict[str, Any]:
+def _monitor_setup(params_file: str | None, detector: str):
+    """The input options and monitor config of a parameter file (the node's defaults without one)."""
+    from rudder_fd.params import input_options, monitor_config, offline_settings
+
+    settings = offline_settings(None if params_file is None else Path(params_file))
+    return input_options(settings), monitor_config(settings, detector=detector)
+
+
+def run_task(args: tuple[Run, str, str, str, dict[str, str], tuple[tuple[str, str], ...], bool, str | None]
+             ) -> dict[str, Any]:
     """Worker: simulate one run, analyze it with each (method, detector), score inputs; delete the bag."""
     _quiet_worker()
     import numpy as np
@@ -147,10 +156,9 @@ def run_task(args: tuple[Run, str, str, str, dict[str, str], tuple[tuple[str, st
     from rudder_fd.analysis import analyze_bag
     from rudder_fd.bag.reader import open_bag
     from rudder_fd.bag.samples import BagSamples
-    from rudder_fd.chain.monitor import MonitorConfig
     from rudder_fd.samples import FinCommandSample
 
-    run, config_name, set_name, work, models, analyses, keep = args
+    run, config_name, set_name, work, models, analyses, keep, params_file = args
     config = CONFIG_BY_NAME[config_name]
     bag = Path(work) / 'bags' / set_name / config.name / run.label
     simulate(run, config, bag)
@@ -159,7 +167,8 @@ def run_task(args: tuple[Run, str, str, str, dict[str, str], tuple[tuple[str, st
     try:
         for method, detector in analyses:
             start = time.perf_counter()
-            result = analyze_bag(bag, Path(models[method]), config=MonitorConfig(detector=detector), figures=False)
+            options, monitor_config = _monitor_setup(params_file, detector)
+            result = analyze_bag(bag, Path(models[method]), config=monitor_config, options=options, figures=False)
             rep = result.report
             out['analyses'][f'{method}/{detector}'] = {
                 'events': rep['events'], 'channels': rep['channels'], 'ticks': rep['ticks'],
@@ -169,7 +178,8 @@ def run_task(args: tuple[Run, str, str, str, dict[str, str], tuple[tuple[str, st
         truth = (out.get('truth') or [None])[0]
         if truth is not None and truth['type'] in ('jam', 'blade_off'):
             with open_bag(bag) as b:
-                cmds = [(s.t, *s.angles) for s in BagSamples(b) if isinstance(s, FinCommandSample)]
+                options, _ = _monitor_setup(params_file, 'cusum')
+                cmds = [(s.t, *s.angles) for s in BagSamples(b, options) if isinstance(s, FinCommandSample)]
             arr = np.array(cmds)
             out['observable_s'] = scoring.observable_time(truth, arr[:, 0], arr[:, 1:])
         elif truth is not None:
@@ -191,6 +201,7 @@ class Options:
     quick: bool = False
     workers: int = 2
     keep_bags: bool = False
+    params_file: Path | None = None
 
 
 def _pool(workers: int) -> ProcessPoolExecutor:
@@ -249,6 +260,14 @@ def evaluate(options: Options, work: Path, out: Path, log: Callable[[str], None]
     for d in (work, out):
         d.mkdir(parents=True, exist_ok=True)
     sim_hash, chain_hash, train_hash = source_hash(SIM_SOURCES), source_hash(CHAIN_SOURCES), source_hash(TRAIN_SOURCES)
+    params_file = None if options.params_file is None else str(Path(options.params_file).resolve())
+    if params_file is not None:
+        from rudder_fd.params import offline_settings
+
+        offline_settings(Path(params_file))                     # checked now: one line, before any work
+        params_key = hashlib.sha256(Path(params_file).read_bytes()).hexdigest()[:16]
+    else:
+        params_key = None
     plans = QUICK_PLANS if options.quick else FULL_PLANS
     epochs = 15 if options.quick else 500
     configs = [CONFIG_BY_NAME[c] for c in options.configs]
@@ -287,9 +306,9 @@ def evaluate(options: Options, work: Path, out: Path, log: Callable[[str], None]
                 if c.name == table5_config and run.kind == 'deflection' and run.degrees == 15.0:
                     analyses.append(('svd-lstm', 'persistence'))
                 key = _key('run', sim_hash, chain_hash, c.name, dataclasses.asdict(run), analyses,
-                           {m: model_sha[c.name][m] for m, _ in analyses})
+                           {m: model_sha[c.name][m] for m, _ in analyses}, params_key)
                 tasks.append((run_task, (run, c.name, set_name, str(work), models[c.name], tuple(analyses),
-                                         options.keep_bags),
+                                         options.keep_bags, params_file),
                               work / 'results' / set_name / c.name / f'{run.label}.json', key))
         log(f'[{set_name}] {len(tasks)} runs on {len(configs)} vehicle variant(s)')
         done = _run_all(tasks, options.workers, log)

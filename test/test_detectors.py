@@ -154,14 +154,30 @@ def test_blade_off_detected_at_15_deg_and_2_mps():
     n = 80
     cur = IDLE + rng.normal(0.0, 0.01, (n, 4))  # no load at all on any fin
     cur[10:13, 3] += 1.0  # start spike of the commanded fin
-    states = _run(CurrentFaultDetector(RATE, stall_a=2.5, load_model=MODEL), cur, _step_command(n, 15.0))
+    cmd = _step_command(n, 15.0)
+    cmd[20:, 3] += np.radians(0.2) * np.arange(n - 20)      # the autopilot moves it on, slowly
+    states = _run(CurrentFaultDetector(RATE, stall_a=2.5, load_model=MODEL), cur, cmd)
     first = next(k for k, s in enumerate(states) if s[3] is not None)
-    # step at tick 10 (1.0 s): 0.5 s transient skipped, then a 1.5 s window 80 % judged
-    assert first == 26
+    # step at tick 10 (1.0 s): 0.5 s transient skipped; a 1.5 s window 80 % judged shows no load
+    # from tick 26; the verdict waits until the command has spanned 3 deg since (tick 41)
+    assert first == 41
     ev = states[first][3]
-    assert (ev.type, ev.onset_s, ev.detect_s) == (FaultType.BLADE_OFF, 1.5, 2.6)
-    assert all(s[3] is not None for s in states[26:])
+    assert (ev.type, ev.onset_s, ev.detect_s) == (FaultType.BLADE_OFF, 1.5, 4.1)
+    assert all(s[3] is not None for s in states[41:])
     assert all(s[i] is None for s in states for i in range(3))  # commanded 0: cannot judge
+
+
+def test_a_blade_unloaded_at_one_command_only_is_not_lost():
+    """A blade stuck near zero angle of attack looks unloaded, but carries load once its command moves."""
+    n = 200
+    cmd = _step_command(n, 10.0)
+    cur = np.full((n, 4), IDLE)
+    cur[:, 3] += 0.0                                         # unloaded at 10 deg ...
+    load = GAIN * 4.0 * np.radians(6.0)
+    cmd[60:, 3] = np.radians(16.0)                           # ... until the command moves 6 deg on
+    cur[65:, 3] = IDLE + load
+    states = _run(CurrentFaultDetector(RATE, stall_a=2.5, load_model=MODEL, blade_long_s=8.0), cur, cmd)
+    assert all(s[3] is None for s in states)
 
 
 def test_healthy_loaded_fin_is_not_blade_off():

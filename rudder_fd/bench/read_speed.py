@@ -12,7 +12,8 @@ Prints seconds and microseconds per message (best of ``--repeats``) for
     baseline of the goal "analyze takes at most 2x decoding the bag";
 (b) BagSamples: the five monitor inputs as samples (fast CDR decoders);
 (c) BagSamples feeding a :class:`~rudder_fd.chain.synchronizer.Synchronizer`;
-(r) with ``--reference``: the old path, ``Bag.messages`` (typestore) + the adapters.
+(r) with ``--reference``: the live node's path, ``Bag.messages`` (typestore) + the validating
+    adapters' ``convert`` (what BagSamples' fast decoders must equal).
 """
 from __future__ import annotations
 
@@ -23,10 +24,10 @@ from pathlib import Path
 
 from rosbags.highlevel import AnyReader
 
-import msg_adapters as ma
 from msg_adapters.convert import TYPESTORE
 from rudder_fd.bag.reader import open_bag
-from rudder_fd.bag.samples import BagSamples, _converters
+from msg_adapters.validate import TimeBase
+from rudder_fd.bag.samples import BagSamples, default_inputs
 from rudder_fd.chain.synchronizer import Synchronizer
 
 
@@ -63,17 +64,14 @@ def bag_samples_sync(path: Path) -> int:
 
 
 def reference_path(path: Path) -> int:
-    """The typestore + adapter path BagSamples used before the fast decoders."""
+    """The typestore + validating adapters, as the node converts rclpy messages."""
     count = 0
     with open_bag(path) as bag:
         samples = BagSamples(bag)
-        convert = _converters(bag.time_origin_ns)
-        by_topic = {topic: convert[stream] for stream, topic in samples.topics.items()}
+        adapters = default_inputs().adapters(TimeBase())
+        by_topic = {topic: adapters[kind] for kind, topic in samples.topics.items()}
         for message in bag.messages(list(by_topic)):
-            try:
-                by_topic[message.topic](message.msg)
-            except (ma.AdapterError, AttributeError, TypeError, ValueError):
-                pass
+            by_topic[message.topic].convert(message.msg, message.t_ns)
             count += 1
     return count
 
@@ -106,7 +104,7 @@ def main(argv: list[str] | None = None) -> int:
         ('(b) BagSamples (fast decoders)', bag_samples),
         ('(c) BagSamples + Synchronizer.push', bag_samples_sync)]
     if args.reference:
-        cases.append(('(r) Bag.messages + adapters (old path)', reference_path))
+        cases.append(('(r) Bag.messages + adapters (the node\'s path)', reference_path))
     baseline = None
     for label, fn in cases:
         seconds, count = best_time(fn, args.bag, max(1, args.repeats))

@@ -50,7 +50,8 @@ class CurrentFaultDetector:
       Start transients (about 1 A on the Sailfish-210) stay far below either.
     * Blade off: over the last ``blade_off_hold_s`` the measured *load* current ``I - c0``
       sums to less than ``blade_off_ratio`` times the load the fin should carry (a blade
-      deflected to near zero angle of attack still carries a little; a lost one none). What the fin should carry comes
+      deflected to near zero angle of attack still carries a little; a lost one none), and
+      keeps doing so while the command spans ``blade_span_deg`` or for ``blade_long_s``. What the fin should carry comes
       from its pair partner (the fin the autopilot moves with it): that fin's load scaled by
       the two blades' angles of attack, since both see the same water and flow the sensors
       cannot see (currents, waves) moves both alike. Both blades must be clearly loaded
@@ -79,6 +80,9 @@ class CurrentFaultDetector:
     transient_s : length of the skipped transient (s)
     partners : per fin, its pair partner (from the fitted allocation), or None
     min_angle_deg, max_angle_share, partner_deg, partner_share : where the pair test applies
+    blade_span_deg, blade_long_s : the missing load must hold while the fin's command spans
+        this much (deg), or this long (s): a blade stuck near zero angle of attack looks unloaded
+        too, but only at that command
     """
 
     def __init__(self, rate_hz: float, *, load_model: CurrentLoadModel | None,
@@ -88,12 +92,15 @@ class CurrentFaultDetector:
                  min_expected_sigmas: float = 3.0,
                  transient_deg: float = 1.0, transient_s: float = 0.5,
                  partners: Sequence[int] | None = None, min_angle_deg: float = 3.0,
-                 max_angle_share: float = 0.5, partner_deg: float = 1.0, partner_share: float = 0.2) -> None:
+                 max_angle_share: float = 0.5, partner_deg: float = 1.0, partner_share: float = 0.2,
+                 blade_span_deg: float = 3.0, blade_long_s: float = 8.0) -> None:
         self.rate_hz = _positive('CurrentFaultDetector: rate_hz', rate_hz)
         self.partners = None if partners is None else [int(j) for j in partners]
         self.partner_min_angle_rad = math.radians(_positive('CurrentFaultDetector: min_angle_deg', min_angle_deg))
         self.partner_max_angle_rad = math.radians(max_angle_share * _positive('fin_max_deg', fin_max_deg))
         self.partner_rad = math.radians(_positive('CurrentFaultDetector: partner_deg', partner_deg))
+        self.blade_span_rad = math.radians(_positive('CurrentFaultDetector: blade_span_deg', blade_span_deg))
+        self.blade_long_s = _positive('CurrentFaultDetector: blade_long_s', blade_long_s)
         self.partner_share = float(partner_share)
         # a judged tick with at least this share of the expected load shows the blade is there
         self.blade_present_ratio = 0.6
@@ -130,6 +137,7 @@ class CurrentFaultDetector:
         self._prev_cmd: list[float | None] = [None] * n
         self._quiet_from = [-math.inf] * n      # first time past the last transient (s)
         self._jam_onset: list[float | None] = [None] * n
+        self._unloaded: list[list[float] | None] = [None] * n    # [since (s), command min, max (rad)]
         self._window: list[deque[tuple[bool, float, float, float]]] = [
             deque(maxlen=max(2, round(self.blade_off_hold_s * self.rate_hz))) for _ in range(n)]
         self._state: list[CurrentEvidence | None] = [None] * n
@@ -228,14 +236,23 @@ class CurrentFaultDetector:
                 continue                              # too little of the window judged: no verdict either way
             ratio = sum(w[1] for w in window if w[0]) / sum(w[2] for w in window if w[0])
             if ratio < self.blade_off_ratio:
-                if state is None:
-                    onset = next(w[3] for w in window if w[0])
-                    self._state[i] = CurrentEvidence(fin, FaultType.BLADE_OFF, onset, t)
-            elif ratio >= self.blade_present_ratio:
-                self._state[i] = None
-                self._loaded_t[i] = t
-            elif state is not None and state.type is FaultType.BLADE_OFF and ratio >= 2 * self.blade_off_ratio:
-                self._state[i] = None
+                run = self._unloaded[i]
+                if run is None:
+                    run = self._unloaded[i] = [next(w[3] for w in window if w[0]), cmd, cmd]
+                if judged:                                # the commands it was judged at
+                    run[1], run[2] = min(run[1], cmd), max(run[2], cmd)
+                # a lost blade carries nothing at any command; a blade stuck near zero angle of
+                # attack carries load again once its command moves: the verdict needs either
+                if state is None and (run[2] - run[1] >= self.blade_span_rad or t - run[0] >= self.blade_long_s):
+                    self._state[i] = CurrentEvidence(fin, FaultType.BLADE_OFF, run[0], t)
+            else:
+                if ratio >= 2 * self.blade_off_ratio:
+                    self._unloaded[i] = None
+                if ratio >= self.blade_present_ratio:
+                    self._state[i] = None
+                    self._loaded_t[i] = t
+                elif state is not None and state.type is FaultType.BLADE_OFF and ratio >= 2 * self.blade_off_ratio:
+                    self._state[i] = None
         return tuple(self._state)
 
     def pair_evidence(self, fin: str) -> tuple[float, float, float] | None:

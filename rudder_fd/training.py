@@ -34,7 +34,7 @@ from rudder_fd import __version__
 from rudder_fd.bag.reader import open_bag
 from msg_adapters.validate import InputOptions
 from rudder_fd.bag.samples import BagSamples, default_inputs
-from rudder_fd.chain.allocation import fit_allocation, roll_actuated_in_data
+from rudder_fd.chain.allocation import command_transform, fit_allocation, roll_actuated_in_data
 from rudder_fd.chain.current_model import fit_current_model
 from rudder_fd.chain.detectors import CusumDetector
 from rudder_fd.chain.features import FEATURE_NAMES, TARGETS, FeatureFrontEnd
@@ -219,6 +219,15 @@ def train_model(bags: Sequence[Path], out: Path, vehicle: DetectionVehicle, *, m
                             namespace=namespace)
     if not segments:
         raise BagError('the bags hold no usable stretch of data (all inputs present, none stale)')
+    all_commands = np.concatenate([s.commands for s in segments])
+    try:
+        allocation = fit_allocation(all_commands, vehicle.fins.moment_directions(), controls_roll=vehicle.controls_roll)
+    except ValueError as exc:
+        raise RudderFdError(f'cannot fit the autopilot allocation: {exc}') from None
+    transform = command_transform(allocation)
+    if transform is not None:
+        for seg in segments:
+            _apply_command_transform(seg, transform, vehicle)
     pairs = [(s.x, s.y) for s in segments]
     if method is Method.RLS:
         trained: Any = RlsModel(FEATURE_NAMES, window=window)
@@ -230,11 +239,6 @@ def train_model(bags: Sequence[Path], out: Path, vehicle: DetectionVehicle, *, m
         warnings = trained.warnings
     cut = [int(math.floor(len(s) * (1.0 - val_fraction))) for s in segments]
     calib_segments = [s.tail(c) for s, c in zip(segments, cut) if len(s) - c > window + 30]
-    all_commands = np.concatenate([s.commands for s in segments])
-    try:
-        allocation = fit_allocation(all_commands, vehicle.fins.moment_directions(), controls_roll=vehicle.controls_roll)
-    except ValueError as exc:
-        raise RudderFdError(f'cannot fit the autopilot allocation: {exc}') from None
     if roll_actuated_in_data(allocation) != vehicle.controls_roll:
         rms = [math.degrees(v) for v in allocation.demand_rms]
         warnings = warnings + (
@@ -244,6 +248,7 @@ def train_model(bags: Sequence[Path], out: Path, vehicle: DetectionVehicle, *, m
     meta: dict[str, Any] = {
         'method': method.value, 'vehicle': vehicle.to_dict(), 'rate_hz': rate_hz, 'window': window,
         'inputs': list(inputs),
+        'command_transform': None if transform is None else transform.tolist(),
         'denoise': method.denoise, 'svd': {'window': 12, 'rank': 6, 'span': 36},
         'target_names': list(TARGETS), 'channels': list(CHANNELS),
         'provenance': {'rudder_fd': __version__, 'bags': [_bag_id(p) for p in bags],
@@ -280,6 +285,17 @@ def train_model(bags: Sequence[Path], out: Path, vehicle: DetectionVehicle, *, m
                         dict(zip(CHANNELS, map(float, calib.sigma))),
                         dict(zip(CHANNELS, map(float, calib.lilliefors_p))),
                         time.perf_counter() - start, tuple(warnings))
+
+
+def _apply_command_transform(seg: Segment, transform: np.ndarray, vehicle: DetectionVehicle) -> None:
+    """Recompute a segment's V^2 delta features (and their kappa) from the transformed commands,
+    exactly as :class:`~rudder_fd.chain.features.FeatureFrontEnd` forms them with the transform."""
+    first = FEATURE_NAMES.index('V2_delta_top')
+    v2 = seg.speed ** 2
+    deltas = seg.commands @ transform.T
+    seg.x[:, first:first + 4] = v2[:, None] * deltas
+    k_v2 = 2.0 * seg.speed * vehicle.sensors.accuracy_dvl_fraction * seg.speed
+    seg.kappa[:, first:first + 4] = k_v2[:, None] * np.abs(deltas)
 
 
 def _bag_id(path: Path) -> dict[str, Any]:

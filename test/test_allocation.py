@@ -79,3 +79,39 @@ def test_isolation_from_the_compensation_alone_when_roll_is_held(fin, sign):
         found = found or iso.isolate()
     assert found is not None and (found.fin, found.sign) == (fin, sign)
     assert found.offset_deg == pytest.approx(sign * 8.0, abs=0.5)
+
+
+def test_the_predictor_sees_the_commands_without_their_roll_part_where_roll_is_held():
+    """Training recomputes the features from the commands exactly as the monitor's front end forms them."""
+    from rudder_fd.chain.allocation import command_transform
+    from rudder_fd.chain.features import FeatureFrontEnd
+    from rudder_fd.chain.synchronizer import Synchronizer
+    from rudder_fd.sim.scenario import load_scenario
+    from rudder_fd.sim.simulator import Simulator
+    from rudder_fd.training import Segment, _apply_command_transform
+
+    basis = moment_basis(D)
+    held = fit_allocation(_commands(np.linalg.pinv(basis), roll=True), D, controls_roll=True)
+    free = fit_allocation(_commands(np.linalg.pinv(basis)), D, controls_roll=False)
+    assert command_transform(free) is None
+    transform = command_transform(held)
+    roll = basis[0] / np.linalg.norm(basis[0])
+    np.testing.assert_allclose(transform @ roll, 0.0, atol=1e-12)          # the roll part is gone
+    np.testing.assert_allclose(transform @ basis[1], basis[1], atol=1e-12)  # pitch and yaw stay
+    vehicle = dataclasses.replace(VEHICLE, controls_roll=True)
+    rows = {True: [], False: []}
+    for with_transform in (True, False):
+        sync = Synchronizer(10.0)
+        front = FeatureFrontEnd(10.0, vehicle.sensors, command_transform=transform if with_transform else None)
+        scenario = load_scenario('healthy_turns').with_duration(60.0).with_roll_control(True)
+        for sample in Simulator(scenario, 3).run():
+            for frame in sync.push(sample):
+                tf = front.push(frame)
+                if tf is not None and front.warm:
+                    rows[with_transform].append(tf)
+    plain = rows[False]
+    seg = Segment(*(np.array([getattr(r, f) for r in plain]) for f in
+                    ('t', 'x', 'kappa', 'y', 'r', 'speed', 'commands', 'currents', 'flow')))
+    _apply_command_transform(seg, transform, vehicle)
+    np.testing.assert_allclose(seg.x, np.array([r.x for r in rows[True]]), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(seg.kappa, np.array([r.kappa for r in rows[True]]), rtol=1e-12, atol=1e-15)

@@ -161,6 +161,22 @@ def fit_allocation(commands: np.ndarray, moment_directions: np.ndarray, *, contr
     return Allocation(basis, matrix, active, tuple(float(v) for v in rms), int(cmd.shape[0]))
 
 
+def command_transform(allocation: Allocation) -> np.ndarray | None:
+    """What the predictor should see of the commands where the autopilot holds roll, or None.
+
+    A roll loop answers every roll moment, a fault's included, with differential commands. A
+    predictor fed those learns the loop's inverse (the roll angle from the roll command) and
+    would then explain a fault's roll away. So where roll is held the predictor sees the
+    commands without their roll-demand part: ``delta' = (I - r r^T) delta`` with ``r`` the unit
+    roll row of the moment basis; it learns how the vehicle rolls in manoeuvres under its loop,
+    and a fault's roll shows in the residual. (4, 4) matrix, stored in the model.
+    """
+    if not allocation.active[0]:
+        return None
+    r = allocation.basis[0] / max(float(np.linalg.norm(allocation.basis[0])), 1e-12)
+    return np.eye(len(FINS)) - np.outer(r, r)
+
+
 def roll_actuated_in_data(allocation: Allocation) -> bool:
     """The data's verdict: does the roll demand move as much as :data:`ACTIVE_FRACTION` of the largest?"""
     rms = allocation.demand_rms

@@ -111,11 +111,16 @@ class FeatureFrontEnd:
     window, rank, span : Hankel window L, kept rank R and buffer length of the denoiser
     fin_geometry : (positions (4, 3), + trailing-edge directions (4, 3)) of the fins, for the
         local inflow angle at each fin; None: flow angles are zero
+    command_transform : (4, 4) applied to the fin commands before they enter the V^2 delta
+        features (:func:`rudder_fd.chain.allocation.command_transform`, stored in the model);
+        None: the commands as they are. ``TickFeatures.commands`` stay untransformed
     """
 
     def __init__(self, rate_hz: float, sensors: SensorAccuracy, *, denoise: bool = True,
                  window: int = 12, rank: int = 6, span: int = 36,
-                 fin_geometry: tuple[np.ndarray, np.ndarray] | None = None) -> None:
+                 fin_geometry: tuple[np.ndarray, np.ndarray] | None = None,
+                 command_transform: np.ndarray | None = None) -> None:
+        self._transform = None if command_transform is None else np.asarray(command_transform, dtype=float)
         self._fins = (None if fin_geometry is None else
                       [tuple(map(float, (*pos, *t))) for pos, t in zip(*fin_geometry)])
         self.rate_hz = rate_hz
@@ -171,7 +176,7 @@ class FeatureFrontEnd:
         wdot = fz + G * ct * cf - (p * v - q * u)
         v2 = u * u + v * v + w * w
         speed = math.sqrt(v2)
-        deltas = cmd.angles
+        deltas = cmd.angles if self._transform is None else tuple((self._transform @ np.asarray(cmd.angles)).tolist())
         x = np.array([
             pdot, qdot, udot, vdot, wdot,
             q * r, r * p, p * q, u * q, v * p, w * p, u * r, w * v, w * r, v * r, w * q, u * w, u * v,
@@ -192,7 +197,7 @@ class FeatureFrontEnd:
         currents = (np.array(frame.current.currents) if frame.current is not None
                     else np.full(len(FINS), np.nan))
         return TickFeatures(frame.t, x, kappa, np.array([pitch, roll, rdot]), r, speed,
-                            np.array(deltas), currents, self._flow(u, v, w, p, q, r))
+                            np.array(cmd.angles), currents, self._flow(u, v, w, p, q, r))
 
     def _flow(self, u: float, v: float, w: float, p: float, q: float, r: float) -> np.ndarray:
         """Inflow angle at each fin, atan(v_t / u_f) with v_f = nu1 + omega x r_fin (rad).

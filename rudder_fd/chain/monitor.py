@@ -230,8 +230,10 @@ class Monitor:
         self.vehicle = vehicle
         self.on_tick = on_tick
         self.sync = Synchronizer(cfg.rate_hz, dict(cfg.timeouts_s) or None, inputs=cfg.inputs)
+        transform = meta.get('command_transform')
         self.front = FeatureFrontEnd(cfg.rate_hz, vehicle.sensors, denoise=meta.get('denoise', True),
-                                     fin_geometry=vehicle.fins.geometry())
+                                     fin_geometry=vehicle.fins.geometry(),
+                                     command_transform=None if transform is None else np.asarray(transform))
         calib = meta.get('threshold')
         if not calib:
             raise ModelError("the model has no threshold calibration ('threshold' in its metadata)")

@@ -169,7 +169,13 @@ class TypeResolver:
             cands.add(FaultType.BLADE_OFF)
             return cands
         tol = self._tolerance(offset)
-        if abs(offset + command + flow) <= tol:          # as if the fin made no lift
+        if not self.offset_follows_motion:
+            # the offset is the size of the autopilot's compensation, which moved this fin's own
+            # command by about as much: "offset + command" then says nothing of the blade. The
+            # fin currents do (the current rules); without them a lost blade stays possible
+            if not self.has_current:
+                cands.add(FaultType.BLADE_OFF)
+        elif abs(offset + command + flow) <= tol:          # as if the fin made no lift
             cands.add(FaultType.BLADE_OFF)
         # a jam holds the blade where it stuck, so its angle (command + offset now) must be one
         # the fin was commanded to lately

@@ -114,9 +114,14 @@ def test_analyze_reads_the_bag_as_the_parameter_file_says(own, capsys):
     report = json.loads((out / 'report.json').read_text())
     assert report['inputs'] == ['ahrs', 'dvl', 'propeller', 'command']
     assert any('current' in c for c in report['checks_off'])
-    first = report['events'][0]
-    assert (first['type'], first['fin'], first['direction']) == ('deflection', 'starboard', 'down')
-    assert 100.0 <= first['t_detect_s'] <= 106.0
+    # the fin and direction are right from the first event on; the type may open unresolved (a
+    # blade near zero angle of attack looks lost for a moment) but it is never a wrong one
+    events = report['events']
+    assert all((e['fin'], e['direction']) == ('starboard', 'down') for e in events)
+    assert all(e['type'] == 'deflection' or 'deflection' in e['candidates'] for e in events)
+    assert 100.0 <= events[0]['t_detect_s']
+    resolved = next(e for e in events if e['type'] != 'unresolved')
+    assert resolved['type'] == 'deflection' and resolved['t_detect_s'] <= 106.0
     assert sum(report['dropped_messages'].values()) == 0
     # without the parameter file the node's defaults apply, and they do not fit: one line says why
     capsys.readouterr()
@@ -182,7 +187,7 @@ def test_a_namespaced_node_reads_and_publishes_in_its_namespace(own, tmp_path):
                                          '60', *remaps], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         spin_until(lambda: replay.poll() is not None, 300, 'the replay')
         assert replay.returncode == 0, replay.stdout.read()
-        spin_until(lambda: any(r is not None and r.values.get('fault_type') for r in faults), 30,
+        spin_until(lambda: any(r is not None and r.values.get('fault_type') == 'deflection' for r in faults), 30,
                    'a fault on /auv1/rudder_fault')
         spin_until(lambda: any(s.name.endswith('Rudder fault monitor') for d in diags for s in d.status), 10,
                    '/diagnostics')
@@ -193,8 +198,9 @@ def test_a_namespaced_node_reads_and_publishes_in_its_namespace(own, tmp_path):
         listener.destroy_node()
         rclpy.try_shutdown()
     assert code == 0, log.read_text()[-2000:]
-    found = next(r.values for r in faults if r is not None and r.values.get('fault_type'))
-    assert (found['fault_type'], found['fin'], found['direction']) == ('deflection', 'starboard', 'down')
+    found = [r.values for r in faults if r is not None and r.values.get('fault_type')]
+    assert all((v['fin'], v['direction']) == ('starboard', 'down') for v in found)
+    assert 'deflection' in [v['fault_type'] for v in found]
     status = next(s for d in diags for s in d.status if s.name.endswith('Rudder fault monitor'))
     assert status.name == 'rudder_fd_monitor: Rudder fault monitor'
     values = {kv.key: kv.value for kv in status.values}

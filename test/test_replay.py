@@ -209,8 +209,14 @@ def test_loop_jumps_the_clock_back_and_sigint_exits_130(bag: Recorded, listener:
     proc = start_replay(str(bag.path), '--loop', '--rate', '50', '--topics', '/rudder/command',
                         '--wait-for-subscribers', str(WAIT_S), '--stats', str(stats_file))
     try:
-        def jumped_back() -> bool:
+        def this_run() -> list[int]:
+            # from this replay's first tick on: a late /clock of an earlier test is no jump
             c = listener.clock_ns
+            first = next((i for i, v in enumerate(c) if v <= bag.start_ns + CLOCK_SLACK_NS), len(c))
+            return c[first:]
+
+        def jumped_back() -> bool:
+            c = this_run()
             return any(b < a for a, b in zip(c, c[1:]))
         assert listener.spin_until(jumped_back), 'the clock never jumped back'
         out, err = stop_with_sigint(proc)
@@ -219,7 +225,7 @@ def test_loop_jumps_the_clock_back_and_sigint_exits_130(bag: Recorded, listener:
     assert proc.returncode == 130, err
     assert 'Traceback' not in err and err == ''
     assert out.count('\n') == 1 and out.startswith('published ')
-    clock = listener.clock_ns
+    clock = this_run()
     jumps = [b for a, b in zip(clock, clock[1:]) if b < a]
     assert all(b <= bag.start_ns + CLOCK_SLACK_NS for b in jumps)
     stats = json.loads(stats_file.read_text())

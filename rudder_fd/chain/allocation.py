@@ -96,8 +96,12 @@ class Allocation:
         return out
 
     def partners(self) -> list[int]:
-        """For each fin, the fin the autopilot moves most like it (its pair: top-bottom, port-starboard)."""
-        p = self.matrix @ np.diag([1.0 if a else 0.0 for a in self.active]) @ self.basis
+        """For each fin, the fin the autopilot moves most like it (its pair: top-bottom, port-starboard).
+
+        Only pitch and yaw count: a roll loop moves the two fins of a pair in opposite senses,
+        and would pair a fin with a neighbour of the other pair."""
+        steer = [1.0 if a and axis != 'roll' else 0.0 for a, axis in zip(self.active, AXES)]
+        p = self.matrix @ np.diag(steer) @ self.basis
         cols = p / np.maximum(np.linalg.norm(p, axis=0), 1e-12)
         sim = cols.T @ cols
         np.fill_diagonal(sim, -np.inf)

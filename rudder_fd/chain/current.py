@@ -18,9 +18,14 @@ PARTNER_PEAK_MARGIN = 1.5
 (jammed): its load says nothing of a blade."""
 
 JUDGED_SHARE = 0.8
-"""A blade is judged over a window of ``blade_off_hold_s`` of which at least this share of the
-ticks could be judged (loads measurable, no start transient): averaging over the window keeps
-the current sensor's noise out of the verdict."""
+"""A blade is judged over ``JUDGED_SHARE * blade_off_hold_s`` worth of judged ticks (loads
+measurable, no start transient): averaging over them keeps the current sensor's noise out of
+the verdict."""
+
+JUDGED_AGE_HOLDS = 4.0
+"""The judged ticks of one verdict lie within this many ``blade_off_hold_s`` of each other: in
+a fast manoeuvre (a yaw oscillation after a lost rudder blade) most ticks are transients or
+beyond the pair test's angles, and the few judged ones between them still add up."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -55,8 +60,11 @@ class CurrentFaultDetector:
       from its pair partner (the fin the autopilot moves with it): that fin's load scaled by
       the two blades' angles of attack, since both see the same water and flow the sensors
       cannot see (currents, waves) moves both alike. Both blades must be clearly loaded
-      (``min_angle_deg``), clear of stall (at most ``max_angle_share`` of the fin limit) and
-      comparable (angles within a factor of ``max_angle_ratio``), and the partner must not be
+      (``min_angle_deg``) and comparable: commanded alike (both meet the same water and
+      stall alike, up to the fin limit), or with angles of attack of one sign within a factor
+      of ``max_angle_ratio`` and clear of stall (at most ``max_angle_share`` of the fin limit;
+      the partner's load is then scaled by their ratio, as a lift load is linear in it); and
+      the partner must not be
       stalled itself (its current within the healthy peak). Without a partner the load model's
       ``c1 V^2 |alpha|`` is used. A tick only counts when the expected load is clearly
       measurable: ``min_expected_sigmas`` times the current sensor's fitted noise, and a window
@@ -79,7 +87,8 @@ class CurrentFaultDetector:
     transient_deg : command change per tick that starts a transient (deg)
     transient_s : length of the skipped transient (s)
     partners : per fin, its pair partner (from the fitted allocation), or None
-    min_angle_deg, max_angle_share, partner_deg, partner_share : where the pair test applies
+    min_angle_deg, max_angle_share, partner_deg, partner_share, max_angle_ratio : where the pair
+        test applies
     blade_span_deg, blade_long_s : the missing load must hold while the fin's command spans
         this much (deg), or this long (s): a blade stuck near zero angle of attack looks unloaded
         too, but only at that command
@@ -93,7 +102,8 @@ class CurrentFaultDetector:
                  transient_deg: float = 1.0, transient_s: float = 0.5,
                  partners: Sequence[int] | None = None, min_angle_deg: float = 3.0,
                  max_angle_share: float = 0.5, partner_deg: float = 1.0, partner_share: float = 0.2,
-                 blade_span_deg: float = 3.0, blade_long_s: float = 8.0) -> None:
+                 blade_span_deg: float = 3.0, blade_long_s: float = 8.0,
+                 max_angle_ratio: float = 1.5) -> None:
         self.rate_hz = _positive('CurrentFaultDetector: rate_hz', rate_hz)
         self.partners = None if partners is None else [int(j) for j in partners]
         self.partner_min_angle_rad = math.radians(_positive('CurrentFaultDetector: min_angle_deg', min_angle_deg))
@@ -102,6 +112,9 @@ class CurrentFaultDetector:
         self.blade_span_rad = math.radians(_positive('CurrentFaultDetector: blade_span_deg', blade_span_deg))
         self.blade_long_s = _positive('CurrentFaultDetector: blade_long_s', blade_long_s)
         self.partner_share = float(partner_share)
+        if not max_angle_ratio >= 1:
+            raise ValueError(f'CurrentFaultDetector: max_angle_ratio must be >= 1, got {max_angle_ratio}')
+        self.max_angle_ratio = float(max_angle_ratio)
         # a judged tick with at least this share of the expected load shows the blade is there
         self.blade_present_ratio = 0.6
         if not 0 < stall_fraction <= 1:
@@ -118,6 +131,8 @@ class CurrentFaultDetector:
         self.transient_rad = math.radians(_positive('CurrentFaultDetector: transient_deg', transient_deg))
         self.transient_s = _positive('CurrentFaultDetector: transient_s', transient_s)
         self.load_model = load_model
+        self._needed = max(2, round(JUDGED_SHARE * self.blade_off_hold_s * self.rate_hz))
+        self._max_age_s = JUDGED_AGE_HOLDS * self.blade_off_hold_s
         if stall_a is not None:
             self._jam_level = [self.stall_fraction * stall_a] * len(FINS)
         elif load_model is not None and all(math.isfinite(p) for p in load_model.peak_current_a):
@@ -138,8 +153,9 @@ class CurrentFaultDetector:
         self._quiet_from = [-math.inf] * n      # first time past the last transient (s)
         self._jam_onset: list[float | None] = [None] * n
         self._unloaded: list[list[float] | None] = [None] * n    # [since (s), command min, max (rad)]
-        self._window: list[deque[tuple[bool, float, float, float]]] = [
-            deque(maxlen=max(2, round(self.blade_off_hold_s * self.rate_hz))) for _ in range(n)]
+        # the judged ticks: (measured load (A), expected load (A), t (s))
+        self._window: list[deque[tuple[float, float, float]]] = [
+            deque(maxlen=self._needed) for _ in range(n)]
         self._state: list[CurrentEvidence | None] = [None] * n
         self._loaded_t = [-math.inf] * n         # last judged tick with the blade clearly loaded (s)
         self._pair: list[tuple[float, float] | None] = [None] * n   # (measured load, partner load per rad)
@@ -217,7 +233,7 @@ class CurrentFaultDetector:
                 b = abs(other_cmd)
                 partner_ok = (math.isfinite(other) and t >= self._quiet_from[j] - _EPS_S
                               and other <= PARTNER_PEAK_MARGIN * self._peak[j]
-                              and self.partner_min_angle_rad <= b <= self.partner_max_angle_rad
+                              and b >= self.partner_min_angle_rad
                               and (self._state[j] is None or self._state[j].type is not FaultType.JAM))
                 if partner_ok and quiet:
                     load_j = other - self._idle[j]
@@ -225,21 +241,30 @@ class CurrentFaultDetector:
                     # both fins see the same water: commanded alike, they carry alike whatever the
                     # inflow the sensors cannot see; a known offset scales by the angles of attack
                     close = abs(other_cmd - cmd) <= max(self.partner_rad, self.partner_share * b)
-                    own = load_j if known == 0.0 else load_j * abs(blade) / max(abs(partner_blade), 1e-3)
-                    if close and own >= self._floor[i]:
+                    lo, hi = sorted((abs(blade), abs(partner_blade)))
+                    # scaling by the angles needs both clear of stall; commanded alike, both
+                    # blades meet the same water and stall alike, up to the fin limit
+                    alike = (blade * partner_blade > 0 and hi <= self.max_angle_ratio * lo
+                             and b <= self.partner_max_angle_rad)
+                    own = (load_j if known == 0.0 and close
+                           else load_j * abs(blade) / max(abs(partner_blade), 1e-3))
+                    if (close or alike) and own >= self._floor[i]:
                         expected = own
                         judged = True
             window = self._window[i]
-            window.append((judged, amps - self._idle[i], expected, t) if judged else (False, 0.0, 0.0, t))
-            n_judged = sum(1 for w in window if w[0])
-            if len(window) < window.maxlen or n_judged < JUDGED_SHARE * window.maxlen:
-                continue                              # too little of the window judged: no verdict either way
-            ratio = sum(w[1] for w in window if w[0]) / sum(w[2] for w in window if w[0])
+            if not judged:
+                continue
+            window.append((amps - self._idle[i], expected, t))
+            if len(window) < self._needed or t - window[0][2] > self._max_age_s:
+                continue                              # too few judged ticks lately: no verdict either way
+            ratio = sum(w[0] for w in window) / sum(w[1] for w in window)
             if ratio < self.blade_off_ratio:
                 run = self._unloaded[i]
                 if run is None:
-                    run = self._unloaded[i] = [next(w[3] for w in window if w[0]), cmd, cmd]
-                if judged:                                # the commands it was judged at
+                    run = self._unloaded[i] = [window[0][2], cmd, cmd]
+                if amps - self._idle[i] < 2 * self.blade_off_ratio * expected:
+                    # the commands at which the blade itself read unloaded (the window's mean
+                    # still remembers the ticks before a command step)
                     run[1], run[2] = min(run[1], cmd), max(run[2], cmd)
                 # a lost blade carries nothing at any command; a blade stuck near zero angle of
                 # attack carries load again once its command moves: the verdict needs either

@@ -44,16 +44,14 @@ class ResolutionConfig:
     tolerance_deg, tolerance_share : an apparent offset within ``max(tolerance_deg,
         tolerance_share * |o|)`` of a hypothesis' prediction is consistent with it (the offset
         estimate's error: a few tenths of a degree of roll residual are one to two degrees of
-        offset on the shipped vehicles; the inflow estimate adds about one more, and in the
-        seconds after an alarm the estimate lags a command the autopilot is still moving,
-        which the share covers; tuned on the benchmark's development set)
+        offset on the shipped vehicles; the inflow estimate adds about one more)
     travel_span_s : how far back the command's range is looked at for the jam hypothesis (s)
     move_deg : command travel after the decision that lets motion settle the type (deg)
     confirm_s : a hypothesis the offset estimate contradicts this long on end is dropped (s)
     """
 
-    tolerance_deg: float = 3.5
-    tolerance_share: float = 0.25
+    tolerance_deg: float = 2.5
+    tolerance_share: float = 0.1
     travel_span_s: float = 20.0
     move_deg: float = 4.0
     confirm_s: float = 1.0

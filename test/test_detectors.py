@@ -158,12 +158,14 @@ def test_blade_off_detected_at_15_deg_and_2_mps():
     cmd[20:, 3] += np.radians(0.2) * np.arange(n - 20)      # the autopilot moves it on, slowly
     states = _run(CurrentFaultDetector(RATE, stall_a=2.5, load_model=MODEL), cur, cmd)
     first = next(k for k, s in enumerate(states) if s[3] is not None)
-    # step at tick 10 (1.0 s): 0.5 s transient skipped; a 1.5 s window 80 % judged shows no load
-    # from tick 26; the verdict waits until the command has spanned 3 deg since (tick 41)
-    assert first == 41
+    # step at tick 10 (1.0 s): 0.5 s transient skipped; 12 judged ticks (80 % of the 1.5 s hold)
+    # show no load by tick 26 (16.2 deg); the verdict waits until the command has spanned 30 %
+    # of its largest angle since (a blade stuck with no lift at 16.2 deg would read unloaded up
+    # to 19.1 deg): tick 61, 23.2 deg
+    assert first == 61
     ev = states[first][3]
-    assert (ev.type, ev.onset_s, ev.detect_s) == (FaultType.BLADE_OFF, 1.5, 4.1)
-    assert all(s[3] is not None for s in states[41:])
+    assert (ev.type, ev.onset_s, ev.detect_s, ev.resolved) == (FaultType.BLADE_OFF, 1.5, 6.1, True)
+    assert all(s[3] is not None for s in states[61:])
     assert all(s[i] is None for s in states for i in range(3))  # commanded 0: cannot judge
 
 
@@ -293,3 +295,19 @@ def test_current_levels_are_fitted_not_copied():
     det = CurrentFaultDetector(RATE, load_model=model)          # the vehicle file gives no stall current
     assert det._jam_level == [pytest.approx(2.0 * p) for p in model.peak_current_a]
     assert CurrentFaultDetector(RATE, load_model=None)._jam_level == [math.inf] * 4
+
+
+def test_a_blade_unloaded_at_one_command_for_long_stays_unresolved():
+    """Lost, or stuck where it has no lift: the current cannot tell at one command."""
+    n = 150
+    cmd = _step_command(n, 10.0)
+    cur = np.full((n, 4), IDLE)
+    states = _run(CurrentFaultDetector(RATE, stall_a=2.5, load_model=MODEL, blade_long_s=8.0), cur, cmd)
+    first = next(k for k, s in enumerate(states) if s[3] is not None)
+    ev = states[first][3]
+    # unloaded from the first judged tick (1.5 s) on; 8 s later, unresolved
+    assert (first, ev.type, ev.onset_s, ev.resolved) == (95, FaultType.BLADE_OFF, 1.5, False)
+    moved = cmd.copy()
+    moved[120:, 3] = np.radians(15.0)                         # moved on, still unloaded: lost
+    later = _run(CurrentFaultDetector(RATE, stall_a=2.5, load_model=MODEL, blade_long_s=8.0), cur, moved)
+    assert later[119][3].resolved is False and later[-1][3].resolved is True

@@ -22,6 +22,13 @@ JUDGED_SHARE = 0.8
 measurable, no start transient): averaging over them keeps the current sensor's noise out of
 the verdict."""
 
+SPAN_SHARE = 0.3
+"""A lost blade must read unloaded while its command spans this share of its largest angle
+(or ``blade_span_deg`` if more): a blade stuck where it has no lift at command ``c0`` reads a
+tick load below ``r = blade_off_ratio`` times the expected only for commands between
+``c0 / (1 + r)`` and ``c0 / (1 - r)``, a span of ``2 r / (1 + r)`` (0.26 for r = 0.15) of the
+largest of them."""
+
 JUDGED_AGE_HOLDS = 4.0
 """The judged ticks of one verdict lie within this many ``blade_off_hold_s`` of each other: in
 a fast manoeuvre (a yaw oscillation after a lost rudder blade) most ticks are transients or
@@ -38,12 +45,15 @@ class CurrentEvidence:
     type : FaultType.JAM or FaultType.BLADE_OFF
     onset_s : time of the first tick of the evidence (s)
     detect_s : time the evidence had been held long enough (s)
+    resolved : False for a blade unloaded at one command only (held ``blade_long_s`` without the
+        command moving enough): lost, or stuck near zero angle of attack, the current cannot say
     """
 
     fin: str
     type: FaultType
     onset_s: float
     detect_s: float
+    resolved: bool = True
 
 
 class CurrentFaultDetector:
@@ -90,8 +100,9 @@ class CurrentFaultDetector:
     min_angle_deg, max_angle_share, partner_deg, partner_share, max_angle_ratio : where the pair
         test applies
     blade_span_deg, blade_long_s : the missing load must hold while the fin's command spans
-        this much (deg), or this long (s): a blade stuck near zero angle of attack looks unloaded
-        too, but only at that command
+        this much (deg; or :data:`SPAN_SHARE` of its largest angle if more): a blade stuck near
+        zero angle of attack looks unloaded too, but only near that command. Held this long (s)
+        without the span, the finding is unresolved (``resolved=False``)
     """
 
     def __init__(self, rate_hz: float, *, load_model: CurrentLoadModel | None,
@@ -262,14 +273,20 @@ class CurrentFaultDetector:
                 run = self._unloaded[i]
                 if run is None:
                     run = self._unloaded[i] = [window[0][2], cmd, cmd]
-                if amps - self._idle[i] < 2 * self.blade_off_ratio * expected:
+                if amps - self._idle[i] < self.blade_off_ratio * expected:
                     # the commands at which the blade itself read unloaded (the window's mean
                     # still remembers the ticks before a command step)
                     run[1], run[2] = min(run[1], cmd), max(run[2], cmd)
                 # a lost blade carries nothing at any command; a blade stuck near zero angle of
-                # attack carries load again once its command moves: the verdict needs either
-                if state is None and (run[2] - run[1] >= self.blade_span_rad or t - run[0] >= self.blade_long_s):
-                    self._state[i] = CurrentEvidence(fin, FaultType.BLADE_OFF, run[0], t)
+                # attack carries load again once its command moves: the verdict needs the span,
+                # and held this long at one command it stays open between the two
+                span = run[2] - run[1]
+                spanned = span >= max(self.blade_span_rad, SPAN_SHARE * max(abs(run[1]), abs(run[2])))
+                if state is None or (spanned and not state.resolved):
+                    if spanned:
+                        self._state[i] = CurrentEvidence(fin, FaultType.BLADE_OFF, run[0], t)
+                    elif t - run[0] >= self.blade_long_s:
+                        self._state[i] = CurrentEvidence(fin, FaultType.BLADE_OFF, run[0], t, resolved=False)
             else:
                 if ratio >= 2 * self.blade_off_ratio:
                     self._unloaded[i] = None

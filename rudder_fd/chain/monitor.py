@@ -38,7 +38,7 @@ from rudder_fd.chain.resolution import TypeResolver, degrees4
 from rudder_fd.chain.synchronizer import Frame, Synchronizer
 from rudder_fd.chain.threshold import CHANNELS, ThresholdCalibration
 from rudder_fd.errors import ModelError
-from rudder_fd.fins import FINS
+from rudder_fd.fins import FINS, direction_of
 from rudder_fd.samples import Sample
 from rudder_fd.vehicle import DetectionVehicle
 
@@ -337,7 +337,10 @@ class Monitor:
                 self.isolator.release()
                 self.resolver.release()
                 self._blade_ticks, self._blade_ticks_ok = 0, False
-        fault = self.latch.update(frame.t, current_event if current_event is not None else deflection)
+        event = current_event
+        if event is None or (not event.resolved and deflection is not None and deflection.fin == event.fin):
+            event = deflection        # the isolator's verdict on that fin knows more than "unloaded"
+        fault = self.latch.update(frame.t, event)
         status = Status.WARMUP if not warm and fault is None else _status_of(fault)
         record = self._publish(frame.t, status, fault, (), (residual, threshold))
         if self.on_tick is not None:
@@ -386,6 +389,15 @@ class Monitor:
             known[FINS.index(latched.fin)] = math.radians(offset)
         evidence = self._current.update(t, tf.currents, tf.commands, tf.speed, tf.flow, known)
         event = _most_severe(evidence)
+        if event is not None and event.type is FaultType.BLADE_OFF:
+            ev = evidence[FINS.index(event.fin)]
+            if not ev.resolved:
+                # unloaded at one command only: lost, or stuck where it makes no lift (an offset
+                # of minus its angle of attack)
+                i = FINS.index(event.fin)
+                stuck = -math.degrees(tf.commands[i] + tf.flow[i])
+                return FaultEvent.unresolved((FaultType.BLADE_OFF, FaultType.DEFLECTION), event.fin, t,
+                                             direction_of(event.fin, 1 if stuck > 0 else -1), stuck)
         if (event is not None and event.type is FaultType.BLADE_OFF and offset is not None
                 and event.fin == latched.fin):
             i = FINS.index(event.fin)

@@ -110,6 +110,8 @@ def test_quick_evaluation_writes_results_and_resumes(tmp_path, capsys):
     assert entry['faults']['deflection 15 deg']['runs'] == 8
     assert {'jam', 'blade_off'} <= set(entry['faults'])
     assert entry['false_alarms']['hours'] > 0
+    assert str(tmp_path) not in (tmp_path / 'out' / 'evaluation.json').read_text()   # no machine paths
+    assert results['training'][0]['path'] == 'models/sailfish210/svd-lstm.pt'
     md = (tmp_path / 'out' / 'evaluation.md').read_text()
     assert 'Table 5' in md and 'false alarms' in md and 'never to tune' in md
     capsys.readouterr()

@@ -39,6 +39,14 @@ TRAIN_SOURCES = ('chain/synchronizer.py', 'chain/denoise.py', 'chain/features.py
 """What a trained model depends on (a change of isolation or diagnosis logic does not retrain)."""
 
 
+def _relative(path: str, work: Path) -> str:
+    """``path`` relative to the work directory (the results name no directory of this machine)."""
+    try:
+        return str(Path(path).resolve().relative_to(Path(work).resolve()))
+    except ValueError:
+        return Path(path).name
+
+
 def source_hash(parts: Sequence[str]) -> str:
     """sha256 over the files of ``parts`` (paths relative to the package), for cache keys."""
     h = hashlib.sha256()
@@ -294,7 +302,8 @@ def evaluate(options: Options, work: Path, out: Path, log: Callable[[str], None]
         model_sha.setdefault(t['config'], {})[t['method']] = meta['pt_sha256']
     results: dict[str, Any] = {'suite': 'quick' if options.quick else 'full', 'epochs': epochs,
                                'window_s': WINDOW_S, 'sim_code': sim_hash, 'chain_code': chain_hash,
-                               'training': trained, 'sets': {}}
+                               'training': [{**t, 'path': _relative(t['path'], work)} for t in trained],
+                               'sets': {}}
     for set_name in options.sets:
         plan = plans[set_name]
         tasks = []

@@ -208,13 +208,16 @@ def test_blade_off_needs_expected_load_well_above_the_sensor_noise():
     assert all(s[3] is None for s in states)  # expected 0.45 A < 3 x 0.2 A
 
 
+def _unloaded_flipping(n, every):
+    """States of an unloaded starboard blade whose command flips +-15 deg every ``every`` ticks."""
+    cmd = np.zeros((n, 4))
+    cmd[:, 3] = np.radians(np.where((np.arange(n) // every) % 2 == 0, 15.0, -15.0))
+    return _run(CurrentFaultDetector(RATE, stall_a=2.5, load_model=MODEL), np.full((n, 4), IDLE), cmd)
+
+
 def test_judged_ticks_between_command_changes_add_up():
     """In a fast manoeuvre the quiet stretches between command steps are judged together."""
-    n = 300
-    cmd = np.zeros((n, 4))
-    cmd[:, 3] = np.radians(np.where((np.arange(n) // 15) % 2 == 0, 15.0, -15.0))  # flips every 1.5 s
-    cur = np.full((n, 4), IDLE)
-    states = _run(CurrentFaultDetector(RATE, stall_a=2.5, load_model=MODEL), cur, cmd)
+    states = _unloaded_flipping(300, 15)                          # flips every 1.5 s
     # judged: ticks 5-14 (0.5 s transient after each step), 20-29, 35-...; 12 judged ticks (80 %
     # of the 1.5 s hold) by tick 21 show no load (from the first judged tick, 0.5 s); the
     # command the blade then reads unloaded at spans 3 deg at the next step's first judged tick
@@ -223,11 +226,7 @@ def test_judged_ticks_between_command_changes_add_up():
 
 
 def test_judged_ticks_too_far_apart_give_no_verdict():
-    n = 400
-    cmd = np.zeros((n, 4))
-    cmd[:, 3] = np.radians(np.where((np.arange(n) // 6) % 2 == 0, 15.0, -15.0))  # steps every 0.6 s
-    cur = np.full((n, 4), IDLE)
-    states = _run(CurrentFaultDetector(RATE, stall_a=2.5, load_model=MODEL), cur, cmd)
+    states = _unloaded_flipping(400, 6)                           # steps every 0.6 s
     assert all(s[3] is None for s in states)  # one judged tick per step: 12 of them span 6.6 s > 4 x 1.5 s
 
 

@@ -20,11 +20,16 @@
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
   <!-- torch (pinned, CPU build), numba and rosbags have no rosdep keys we rely on:
-       install them with pip from requirements.txt (pip install -r requirements.txt). -->
+       install them with pip from requirements.txt (pip install -r requirements.txt).
+       test/test_package_xml.py checks this file against what the code imports. -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -115,6 +115,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return EXIT_BROKEN_PIPE
+    except OSError as exc:
+        # a file system that fails under us (full, read-only, gone): one line, never a traceback
+        where = f': {exc.filename}' if exc.filename else ''
+        print(f'ERROR: {exc.strerror or exc}{where}', file=sys.stderr)
+        return EXIT_USAGE
 
 
 if __name__ == '__main__':

@@ -42,8 +42,10 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
 def run(args: argparse.Namespace) -> int:
     """Analyze and print the events."""
     from rudder_fd.analysis import analyze_bag
+    from rudder_fd.cli.outputs import check_output_dir
     from rudder_fd.params import input_options, monitor_config
 
+    check_output_dir(args.out)
     settings = input_settings(args)
     config = monitor_config(settings, **({} if args.detector is None else {'detector': args.detector}))
     result = analyze_bag(args.bag, args.model, config=config, out_dir=args.out, figures=not args.no_figures,

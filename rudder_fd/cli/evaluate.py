@@ -55,6 +55,10 @@ def run(args: argparse.Namespace) -> int:
 
     if args.workers < 1:
         raise RudderFdError(f'--workers must be >= 1, got {args.workers}')
+    from rudder_fd.cli.outputs import check_output_dir
+
+    check_output_dir(args.out)
+    check_output_dir(args.work, '--work')
     options = Options(sets=tuple(dict.fromkeys(args.sets or ['dev'])),
                       configs=tuple(dict.fromkeys(args.configs or list(CONFIG_BY_NAME))),
                       quick=args.quick, workers=args.workers, keep_bags=args.keep_bags, params_file=args.params_file)

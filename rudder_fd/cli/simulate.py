@@ -72,6 +72,9 @@ def run(args: argparse.Namespace) -> int:
         return 0
     if args.out is None:
         raise ScenarioError('--out BAG_DIR is required (or use --list)')
+    from rudder_fd.cli.outputs import check_output_dir
+
+    check_output_dir(args.out, may_exist=False)
     scenario = sc.load_scenario(args.scenario)
     if args.duration is not None:
         scenario = scenario.with_duration(args.duration)

@@ -46,6 +46,7 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     """Train and print the summary."""
+    from rudder_fd.cli.outputs import check_output_file
     from rudder_fd.errors import RudderFdError
     from rudder_fd.params import input_options
     from rudder_fd.training import Method, train_model
@@ -53,6 +54,7 @@ def run(args: argparse.Namespace) -> int:
 
     if args.epochs < 1:
         raise RudderFdError(f'--epochs must be >= 1, got {args.epochs}')
+    check_output_file(args.out)               # before a long training, not after
     vehicle = load_vehicle(args.vehicle)
     settings = input_settings(args)
     s = train_model(args.bag, args.out, vehicle, method=Method(args.method), epochs=args.epochs,

@@ -1,0 +1,77 @@
+"""An output that cannot be written is one ERROR line and exit 2, before any work (issue 9)."""
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+
+import pytest
+
+from rudder_fd.cli import main
+from rudder_fd.cli.outputs import OutputError, check_output_dir, check_output_file
+
+
+@pytest.fixture
+def a_file(tmp_path: Path) -> Path:
+    path = tmp_path / 'plain_file'
+    path.write_text('x')
+    return path
+
+
+def _one_error_line(capsys, args: list[str]) -> str:
+    capsys.readouterr()
+    start = time.perf_counter()
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert err.startswith('ERROR: ') and err.count('\n') == 1 and 'Traceback' not in err, err
+    assert time.perf_counter() - start < 30          # failed before the work, not after it
+    return err
+
+
+@pytest.mark.parametrize('command', ['simulate', 'analyze', 'train', 'evaluate'])
+def test_out_under_a_file_is_one_line_before_any_work(command, a_file, capsys):
+    out = str(a_file / 'sub' / 'x')
+    args = {'simulate': ['simulate', '--duration', '600', '--out', out],
+            'analyze': ['analyze', '--bag', 'no_such_bag', '--out', out],
+            'train': ['train', '--vehicle', 'sailfish210', '--bag', 'no_such_bag', '--out', out + '.pt'],
+            'evaluate': ['evaluate', '--quick', '--out', out, '--work', str(a_file.parent / 'w')]}[command]
+    err = _one_error_line(capsys, args)
+    assert 'is a file' in err and str(a_file) in err
+
+
+def test_checks_name_the_reason(tmp_path, a_file):
+    with pytest.raises(OutputError, match='is a file, not a directory'):
+        check_output_dir(a_file)
+    with pytest.raises(OutputError, match='is a directory, not a file'):
+        check_output_file(tmp_path)
+    check_output_dir(tmp_path / 'new' / 'deeper')      # creatable: fine, nothing created
+    check_output_file(tmp_path / 'new' / 'model.pt')
+    assert not (tmp_path / 'new').exists()
+
+
+def test_a_directory_that_refuses_files_is_refused(tmp_path, monkeypatch, capsys):
+    """A read-only file system answers a new file with EROFS (as root too): one line, exit 2."""
+    import errno
+    import tempfile
+
+    def refuse(*args, **kwargs):
+        raise OSError(errno.EROFS, os.strerror(errno.EROFS))
+
+    monkeypatch.setattr(tempfile, 'TemporaryFile', refuse)
+    with pytest.raises(OutputError, match='cannot write in .*Read-only file system'):
+        check_output_dir(tmp_path / 'out')
+    err = _one_error_line(capsys, ['analyze', '--bag', 'no_such_bag', '--out', str(tmp_path / 'out')])
+    assert 'Read-only file system' in err
+
+
+def test_an_os_error_during_the_work_is_one_line(tmp_path, monkeypatch, capsys):
+    import errno
+
+    from rudder_fd.cli import vehicle as vehicle_cli
+
+    def full(args):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(tmp_path / 'x'))
+
+    monkeypatch.setattr(vehicle_cli, 'run', full)
+    err = _one_error_line(capsys, ['vehicle', 'template'])
+    assert 'No space left on device' in err and str(tmp_path / 'x') in err

@@ -75,3 +75,25 @@ def test_an_os_error_during_the_work_is_one_line(tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(vehicle_cli, 'run', full)
     err = _one_error_line(capsys, ['vehicle', 'template'])
     assert 'No space left on device' in err and str(tmp_path / 'x') in err
+
+
+def test_sigterm_stops_simulate_like_ctrl_c_and_leaves_no_partial_bag(tmp_path):
+    import signal
+    import subprocess
+    import sys
+
+    out = tmp_path / 'bags' / 'long'
+    out.parent.mkdir()
+    proc = subprocess.Popen([sys.executable, '-m', 'rudder_fd', 'simulate', '--duration', '36000', '--out', str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        while not any(p.name.startswith('.long.partial') for p in out.parent.iterdir()):   # writing has begun
+            assert proc.poll() is None and time.monotonic() < deadline, proc.stderr.read() if proc.poll() else 'slow'
+            time.sleep(0.05)
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130 and 'Traceback' not in err, err
+    assert list(out.parent.iterdir()) == []

@@ -83,8 +83,11 @@ def run(args: argparse.Namespace) -> int:
     if args.roll_control is not None:
         scenario = scenario.with_roll_control(args.roll_control == 'on')
     vehicle = load_vehicle(args.vehicle if args.vehicle else scenario.vehicle)
-    summary = simulate_to_bag(scenario, args.seed, args.out, storage=args.storage,
-                              overwrite=args.force, vehicle=vehicle)
+    from rudder_fd.cli.signals import sigterm_as_interrupt
+
+    with sigterm_as_interrupt():           # killed by a process manager: no partial bag left
+        summary = simulate_to_bag(scenario, args.seed, args.out, storage=args.storage,
+                                  overwrite=args.force, vehicle=vehicle)
     faults = ', '.join(f.to_spec() for f in scenario.faults) or 'none'
     print(f'wrote {summary.out_dir} ({args.storage}): {scenario.name} on {vehicle.name}, '
           f'{summary.sim_seconds:.0f} s simulated, {summary.samples} samples, faults: {faults}; '

@@ -88,7 +88,11 @@ def test_sigterm_stops_simulate_like_ctrl_c_and_leaves_no_partial_bag(tmp_path):
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 120
-        while not any(p.name.startswith('.long.partial') for p in out.parent.iterdir()):   # writing has begun
+
+        def writing() -> bool:            # past the bag's opening: its first chunks of samples are written
+            return any(f.is_file() and f.stat().st_size > 100_000 for f in out.parent.glob('.long.partial-*/long/*'))
+
+        while not writing():
             assert proc.poll() is None and time.monotonic() < deadline, proc.stderr.read() if proc.poll() else 'slow'
             time.sleep(0.05)
         proc.send_signal(signal.SIGTERM)
@@ -97,3 +101,11 @@ def test_sigterm_stops_simulate_like_ctrl_c_and_leaves_no_partial_bag(tmp_path):
         proc.kill()
     assert proc.returncode == 130 and 'Traceback' not in err, err
     assert list(out.parent.iterdir()) == []
+
+
+@pytest.mark.parametrize('command', ['simulate', 'vehicle', 'info', 'train', 'analyze', 'evaluate', 'monitor',
+                                     'replay', 'echo'])
+def test_help_is_plain_text(command, capsys):
+    assert main([command, '--help']) == 0
+    out = capsys.readouterr().out
+    assert not any(mark in out for mark in ('``', ':mod:', ':class:', ':func:', ':data:', ':meth:')), out

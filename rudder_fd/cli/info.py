@@ -1,9 +1,10 @@
 """``rudder-fd info``: a human (or JSON) summary of a rosbag2 bag.
 
 From the metadata: storage, start time, duration, per topic its type, message count, mean
-rate and offered QoS. From ``truth.json`` (simulated bags): the injected faults. From the
-messages, through :mod:`msg_adapters`: depth range and mean (truth odometry), mean speed and
-dropouts of the DVL, per fin the maximum and median servo current and the largest command.
+rate and offered QoS. From truth.json (simulated bags): the injected faults. From the
+messages, through the package's message adapters: depth range and mean (truth odometry), mean
+speed and dropouts of the DVL, per fin the maximum and median servo current and the largest
+command.
 """
 from __future__ import annotations
 

@@ -216,9 +216,10 @@ def test_loop_jumps_the_clock_back_and_sigint_exits_130(bag: Recorded, listener:
             return c[first:]
 
         def jumped_back() -> bool:
+            # twice: one jump may be a late /clock of an earlier replay followed by this one's start
             c = this_run()
-            return any(b < a for a, b in zip(c, c[1:]))
-        assert listener.spin_until(jumped_back), 'the clock never jumped back'
+            return sum(b < a for a, b in zip(c, c[1:])) >= 2
+        assert listener.spin_until(jumped_back), 'the clock never jumped back twice'
         out, err = stop_with_sigint(proc)
     finally:
         proc.kill()

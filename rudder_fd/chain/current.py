@@ -63,10 +63,12 @@ class CurrentFaultDetector:
       ``stall_fraction`` of the servo's stall current where the vehicle file gives it, else
       ``jam_over_peak`` times the largest current a healthy servo drew (fitted, in the model).
       Start transients (about 1 A on the Sailfish-210) stay far below either.
-    * Blade off: over the last ``blade_off_hold_s`` the measured *load* current ``I - c0``
+    * Blade off: over the last ``JUDGED_SHARE * blade_off_hold_s`` worth of judged ticks (all
+      within ``JUDGED_AGE_HOLDS * blade_off_hold_s``) the measured *load* current ``I - c0``
       sums to less than ``blade_off_ratio`` times the load the fin should carry (a blade
       deflected to near zero angle of attack still carries a little; a lost one none), and
-      keeps doing so while the command spans ``blade_span_deg`` or for ``blade_long_s``. What the fin should carry comes
+      keeps doing so while the command spans ``blade_span_deg`` (or :data:`SPAN_SHARE` of its
+      angle); held ``blade_long_s`` without the span, the finding is unresolved. What the fin should carry comes
       from its pair partner (the fin the autopilot moves with it): that fin's load scaled by
       the two blades' angles of attack, since both see the same water and flow the sensors
       cannot see (currents, waves) moves both alike. Both blades must be clearly loaded
@@ -77,10 +79,9 @@ class CurrentFaultDetector:
       the partner must not be
       stalled itself (its current within the healthy peak). Without a partner the load model's
       ``c1 V^2 |alpha|`` is used. A tick only counts when the expected load is clearly
-      measurable: ``min_expected_sigmas`` times the current sensor's fitted noise, and a window
-      only when :data:`JUDGED_SHARE` of its ticks count. Ticks within ``transient_s`` of a command change larger than ``transient_deg`` are
+      measurable: ``min_expected_sigmas`` times the current sensor's fitted noise. Ticks within ``transient_s`` of a command change larger than ``transient_deg`` are
       skipped (the start spike is there even without a blade, and the servo has not reached
-      the command yet). Once detected, the finding stands until a judged window contradicts it.
+      the command yet). Once detected, the finding stands until the judged ticks contradict it.
 
     Parameters
     ----------

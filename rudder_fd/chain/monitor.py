@@ -389,18 +389,16 @@ class Monitor:
             known[FINS.index(latched.fin)] = math.radians(offset)
         evidence = self._current.update(t, tf.currents, tf.commands, tf.speed, tf.flow, known)
         event = _most_severe(evidence)
-        if event is not None and event.type is FaultType.BLADE_OFF:
-            ev = evidence[FINS.index(event.fin)]
-            if not ev.resolved:
-                # unloaded at one command only: lost, or stuck where it makes no lift (an offset
-                # of minus its angle of attack)
-                i = FINS.index(event.fin)
-                stuck = -math.degrees(tf.commands[i] + tf.flow[i])
-                return FaultEvent.unresolved((FaultType.BLADE_OFF, FaultType.DEFLECTION), event.fin, t,
-                                             direction_of(event.fin, 1 if stuck > 0 else -1), stuck)
-        if (event is not None and event.type is FaultType.BLADE_OFF and offset is not None
-                and event.fin == latched.fin):
-            i = FINS.index(event.fin)
+        if event is None or event.type is not FaultType.BLADE_OFF:
+            return event
+        i = FINS.index(event.fin)
+        if not evidence[i].resolved:
+            # unloaded at one command only: lost, or stuck where it makes no lift (an offset of
+            # minus its angle of attack)
+            stuck = -math.degrees(tf.commands[i] + tf.flow[i])
+            return FaultEvent.unresolved((FaultType.BLADE_OFF, FaultType.DEFLECTION), event.fin, t,
+                                         direction_of(event.fin, 1 if stuck > 0 else -1), stuck)
+        if offset is not None and event.fin == latched.fin:
             blade_deg = math.degrees(tf.commands[i] + tf.flow[i]) + offset
             if abs(blade_deg) <= self.resolver.tolerance(offset):
                 return FaultEvent.unresolved((FaultType.BLADE_OFF, FaultType.DEFLECTION), event.fin, t,

@@ -109,10 +109,7 @@ class TypeResolver:
 
     def tolerance(self, offset_deg: float) -> float:
         """How far (deg) an apparent offset may lie from a hypothesis' prediction and still fit it."""
-        return self._tolerance(offset_deg)
-
-    def _tolerance(self, offset: float) -> float:
-        return max(self.config.tolerance_deg, self.config.tolerance_share * abs(offset))
+        return max(self.config.tolerance_deg, self.config.tolerance_share * abs(offset_deg))
 
     @property
     def decided_at(self) -> float | None:
@@ -141,7 +138,7 @@ class TypeResolver:
                 cands.discard(FaultType.BLADE_OFF)
             if self.offset_follows_motion and offset_deg is not None:
                 # the estimate follows the blade: drop what it keeps contradicting
-                tol = self._tolerance(offset_deg)
+                tol = self.tolerance(offset_deg)
                 self._contradict(op, FaultType.BLADE_OFF, abs(offset_deg + command_deg + flow_deg) > tol)
                 if op.stuck_deg is not None:
                     self._contradict(op, FaultType.JAM, abs(command_deg + offset_deg - op.stuck_deg) > tol)
@@ -168,7 +165,7 @@ class TypeResolver:
             # no size to compare with: a lost blade cannot be ruled out by motion
             cands.add(FaultType.BLADE_OFF)
             return cands
-        tol = self._tolerance(offset)
+        tol = self.tolerance(offset)
         if not self.offset_follows_motion:
             # the offset is the size of the autopilot's compensation, which moved this fin's own
             # command by about as much: "offset + command" then says nothing of the blade. The

@@ -47,7 +47,4 @@ def check_output_file(path: Path, option: str = '--out') -> None:
     path = Path(path)
     if path.is_dir():
         raise OutputError(f'{option} {path}: is a directory, not a file')
-    if path.parent.exists():
-        check_output_dir(path.parent, option)
-    else:
-        _writable_ancestor(path, option)
+    _writable_ancestor(path, option)

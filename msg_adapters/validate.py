@@ -25,9 +25,20 @@ Rules of :meth:`InputAdapter.convert`, in order:
    Float64MultiArray: 1 value (propeller, rad/s) or 4 (fins, element i is fin
    ``fin_order[i]``), else ``'length'``. ``fin_signs`` multiply command angles only.
 3. Order: a stamp older than this adapter's previous accepted one by at most
-   ``jump_back_s`` is ``'stamp_backwards'``; by more it is a clock jump (a looped bag, a
-   restarted simulator): accepted and counted in ``time_jumps``. Equal stamps are accepted.
-4. Any other exception inside is ``'malformed'``.
+   ``jump_back_s`` is ``'stamp_backwards'``. Equal stamps are accepted.
+4. Jumps: each input's offset ``stamp - receive`` (the stamp against the node's clock, or a
+   bag's log time) is tracked as the largest offset of its accepted messages (the smallest
+   latency). A stamp more than ``jump_back_s`` further back than the previous one, or more
+   than ``jump_back_s`` ahead of that offset, is a jump. It is a clock jump (a looped bag, a
+   restarted simulator), accepted and counted in ``time_jumps``, when the receive clock
+   jumped with it (the offset holds: a bag replayed on sim time), when another input of the
+   same :class:`TimeBase` jumped by the same shift (every input jumps back together), or when
+   it is confirmed by this input's own later messages: a run of them, each consistent with
+   the one before, spanning ``jump_confirm_s`` of their stamps with no message of the old
+   time base between (one input staying behind for a while). Until then each is dropped as
+   ``'stamp_jump'`` (backwards) or ``'stamp_future'`` (ahead): one rogue stamp, or a flood of
+   them beside valid messages, never restarts the monitor's windows.
+5. Any other exception inside is ``'malformed'``.
 
 Sample time ``t = (stamp_ns - origin_ns) / 1e9`` with the origin of the shared
 :class:`TimeBase`, fixed by the first accepted message of any adapter and floored to a whole
@@ -79,10 +90,12 @@ INPUT_TYPES: Final[dict[str, tuple[str, ...]]] = {
 
 DROP_REASONS: Final[tuple[str, ...]] = (
     'nonfinite', 'length', 'unknown_joint', 'missing_joint', 'no_orientation',
-    'stamp_backwards', 'malformed')
+    'stamp_backwards', 'stamp_jump', 'stamp_future', 'malformed')
 """Keys of :attr:`AdapterCounters.dropped`."""
 
 _NS_PER_S: Final[int] = 1_000_000_000
+SHIFT_MEMORY_NS: Final[int] = 10 * _NS_PER_S
+"""How long (receive time, ns) one input's jump confirms the same jump of another input."""
 _HUGE_QUATERNION: Final[float] = 2.0 ** 500
 """Sum of |quaternion components| above which it is scaled down before squaring (~3e150)."""
 _MAX_ERROR_CHARS: Final[int] = 300
@@ -119,13 +132,23 @@ class TimeBase:
     a clock jump back). The origin never moves once fixed.
     """
 
-    __slots__ = ('_lock', '_origin_ns')
+    __slots__ = ('_lock', '_origin_ns', '_shifts')
 
     def __init__(self, origin_ns: int | None = None) -> None:
         if origin_ns is not None and (isinstance(origin_ns, bool) or not isinstance(origin_ns, int)):
             raise AdapterError(f'TimeBase origin_ns must be an int (ns) or None, got {origin_ns!r}')
         self._origin_ns = origin_ns
         self._lock = threading.Lock()
+        self._shifts: dict[str, tuple[int, int]] = {}
+
+    def shift_agrees(self, kind: str, shift_ns: int, receive_ns: int, tolerance_ns: int) -> bool:
+        """Note that input ``kind`` sees its stamps jump by ``shift_ns`` against the receive clock;
+        True if another input saw the same shift (within ``tolerance_ns``) within
+        :data:`SHIFT_MEMORY_NS` of receive time: every input jumped together."""
+        with self._lock:
+            self._shifts[kind] = (shift_ns, receive_ns)
+            return any(abs(shift_ns - s) <= tolerance_ns and abs(receive_ns - r) <= SHIFT_MEMORY_NS
+                       for k, (s, r) in self._shifts.items() if k != kind)
 
     @property
     def origin_ns(self) -> int | None:
@@ -167,7 +190,10 @@ class AdapterOptions:
         whose joint axes differ from the :mod:`rudder_fd.fins` sign convention)
     propeller_joint : JointState joint name of the propeller shaft
     jump_back_s : s, > 0; a stamp older than the input's previous one by more than this is a
-        clock jump (new time base), by less it is disorder (dropped)
+        jump (a new time base once confirmed), by less it is disorder (dropped); also the
+        tolerance of the jump rules (module doc, rule 4)
+    jump_confirm_s : s, > 0; how much of its own stamps a jumped input must send, each
+        consistent with the one before, before its jump is accepted alone
 
     Lists (as ROS parameters come) are accepted and stored as tuples.
     """
@@ -178,6 +204,7 @@ class AdapterOptions:
     fin_signs: tuple[float, ...] = (1.0, 1.0, 1.0, 1.0)
     propeller_joint: str = PROPELLER_JOINT
     jump_back_s: float = 1.0
+    jump_confirm_s: float = 2.0
 
     def __post_init__(self) -> None:
         if self.frame not in FRAMES:
@@ -200,17 +227,18 @@ class AdapterOptions:
         if not isinstance(self.propeller_joint, str) or not self.propeller_joint:
             raise AdapterError(f'AdapterOptions.propeller_joint must be a non-empty joint name, '
                                f'got {self.propeller_joint!r}')
-        try:
-            jump = float(self.jump_back_s)
-        except (TypeError, ValueError):
-            jump = math.nan
-        if not (_isfinite(jump) and jump > 0.0):
-            raise AdapterError(f'AdapterOptions.jump_back_s must be a finite number of seconds > 0, '
-                               f'got {self.jump_back_s!r}')
+        for name in ('jump_back_s', 'jump_confirm_s'):
+            value = getattr(self, name)
+            try:
+                seconds = float(value)
+            except (TypeError, ValueError):
+                seconds = math.nan
+            if not (_isfinite(seconds) and seconds > 0.0):
+                raise AdapterError(f'AdapterOptions.{name} must be a finite number of seconds > 0, got {value!r}')
+            object.__setattr__(self, name, seconds)
         object.__setattr__(self, 'fin_joints', joints)
         object.__setattr__(self, 'fin_order', order)
         object.__setattr__(self, 'fin_signs', signs)
-        object.__setattr__(self, 'jump_back_s', jump)
 
     @staticmethod
     def _strings(name: str, value: Any) -> tuple[str, ...]:
@@ -228,7 +256,7 @@ class AdapterCounters:
     received : messages passed to :meth:`InputAdapter.convert`
     accepted : samples returned
     dropped : drops by reason (keys from :data:`DROP_REASONS`)
-    time_jumps : accepted messages that jumped back more than ``jump_back_s`` (a new time base)
+    time_jumps : accepted jumps of the stamps (a new time base; module doc, rule 4)
     """
 
     received: int = 0
@@ -278,6 +306,15 @@ def _scaled_quaternion(o: Any) -> SimpleNamespace:
 _Reader = Callable[[Any, float], Sample]
 
 
+@dataclass(slots=True)
+class _PendingJump:
+    """Messages of one input off its time base, consistent with each other so far."""
+
+    first_ns: int      # stamp of the first
+    last_ns: int       # stamp of the latest
+    offset_ns: int     # stamp - receive of the latest
+
+
 class InputAdapter:
     """Turns the messages of one input into samples, validating and counting them.
 
@@ -320,7 +357,10 @@ class InputAdapter:
         self.last_error: str | None = None
         self._stamped = msg_type != FLOAT64_ARRAY
         self._jump_ns = round(options.jump_back_s * 1e9)
+        self._confirm_ns = round(options.jump_confirm_s * 1e9)
         self._prev_ns: int | None = None
+        self._offset_ns = 0                          # stamp - receive, the largest of the accepted ones
+        self._pending: _PendingJump | None = None
         self._signs = None if options.fin_signs == (1.0, 1.0, 1.0, 1.0) else options.fin_signs
         self._read: _Reader = self._reader(kind, msg_type)
         self._what = msg_type.rsplit('/', 1)[-1]
@@ -357,6 +397,7 @@ class InputAdapter:
         self._prev_ns = stamp_ns
         if jumped:
             self.counters.time_jumps += 1
+        self._pending = None
         self.counters.accepted += 1
         return sample
 
@@ -377,21 +418,53 @@ class InputAdapter:
         if not fixed:
             origin = _floor_second(stamp_ns)
         sample = self._read(msg, (stamp_ns - origin) / 1e9)
-        jumped = self._check_order(stamp_ns)
+        jumped = self._check_order(stamp_ns, receive_ns)
         if not fixed and base._fix(origin) != origin:    # another adapter fixed it meanwhile
             sample = self._read(msg, base.t_of(stamp_ns))
         return self._signed(sample), stamp_ns, jumped
 
-    def _check_order(self, stamp_ns: int) -> bool:
-        """Raise a 'stamp_backwards' drop for a small step back; True for a clock jump (a large one)."""
+    def _check_order(self, stamp_ns: int, receive_ns: int) -> bool:
+        """Raise a drop for a small step back or an unconfirmed jump; True for an accepted jump.
+
+        On return (no drop) the message will be accepted and the tracked offset is updated.
+        """
         prev = self._prev_ns
-        if prev is None or stamp_ns >= prev:
+        offset = stamp_ns - receive_ns
+        if prev is None:
+            self._offset_ns = offset
             return False
-        if prev - stamp_ns <= self._jump_ns:
+        jump = self._jump_ns
+        if stamp_ns >= prev:
+            if offset - self._offset_ns <= jump:
+                if offset > self._offset_ns:
+                    self._offset_ns = offset
+                return False
+            return self._jumped(stamp_ns, receive_ns, offset, 'stamp_future',
+                                f'{(offset - self._offset_ns) / 1e9:.3f} s ahead of its receive time')
+        if prev - stamp_ns <= jump:
             raise _Drop('stamp_backwards',
                         f'stamp {stamp_ns / 1e9:.9f} s is {(prev - stamp_ns) / 1e9:.9f} s older than '
                         f'the previous {prev / 1e9:.9f} s (jump_back_s {self.options.jump_back_s:g})')
-        return True
+        if abs(offset - self._offset_ns) <= jump:       # the receive clock jumped back with it
+            self._offset_ns = offset
+            return True
+        return self._jumped(stamp_ns, receive_ns, offset, 'stamp_jump',
+                            f'{(prev - stamp_ns) / 1e9:.3f} s older than the previous stamp')
+
+    def _jumped(self, stamp_ns: int, receive_ns: int, offset: int, reason: str, how: str) -> bool:
+        """A stamp off this input's time base: True once the jump is confirmed, else a drop."""
+        jump = self._jump_ns
+        p = self._pending
+        if p is None or stamp_ns < p.last_ns or abs(offset - p.offset_ns) > jump:
+            p = self._pending = _PendingJump(stamp_ns, stamp_ns, offset)
+        else:
+            p.last_ns, p.offset_ns = stamp_ns, offset
+        together = self.time_base.shift_agrees(self.kind, offset - self._offset_ns, receive_ns, jump)
+        if together or p.last_ns - p.first_ns >= self._confirm_ns:
+            self._offset_ns = offset
+            return True
+        raise _Drop(reason, f'stamp {stamp_ns / 1e9:.9f} s is {how}: a jump of this input alone, '
+                            f'not (yet) confirmed by {self.options.jump_confirm_s:g} s of its own stamps')
 
     # --- raw CDR (bags): the same checks and counts, with the fast decoders ----------------
 
@@ -415,7 +488,7 @@ class InputAdapter:
                     if not _sample_finite(sample):
                         raise _Drop('nonfinite', f'{self._what} has non-finite value(s)')
                     stamp_ns = sec * _NS_PER_S + nanosec
-                    jumped = self._check_order(stamp_ns)
+                    jumped = self._check_order(stamp_ns, receive_ns)
                 except Exception as exc:  # noqa: BLE001 -- by contract: count and drop, never raise
                     self._count_drop(exc)
                     return None

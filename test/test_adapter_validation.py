@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+import random
 
 import numpy as np
 import pytest
@@ -106,7 +107,7 @@ def test_input_kinds_are_the_synchronizer_inputs() -> None:
     for kind in ('propeller', 'command', 'current'):
         assert INPUT_TYPES[kind] == ('sensor_msgs/msg/JointState', 'std_msgs/msg/Float64MultiArray')
     assert DROP_REASONS == ('nonfinite', 'length', 'unknown_joint', 'missing_joint', 'no_orientation',
-                            'stamp_backwards', 'malformed')
+                            'stamp_backwards', 'stamp_jump', 'stamp_future', 'malformed')
 
 
 # --- each type converts to the right sample --------------------------------------------------
@@ -280,29 +281,99 @@ def test_unstamped_messages_take_the_receive_time() -> None:
     assert_dropped(adapter('propeller', ma.FLOAT64_ARRAY), array([1.0]), 'malformed', receive_ns=0)
 
 
+def _twist(ns: int) -> TwistStamped:
+    msg = stamp(TwistStamped(), ns)
+    msg.twist.linear.x = 1.0
+    return msg
+
+
+S = 1_000_000_000
+
+
 def test_stamp_backwards_is_dropped_and_a_clock_jump_accepted() -> None:
     a = adapter('dvl', ma.TWIST_STAMPED, jump_back_s=1.0)
-
-    def twist(ns: int) -> TwistStamped:
-        msg = stamp(TwistStamped(), ns)
-        msg.twist.linear.x = 1.0
-        return msg
-
-    assert a.convert(twist(ORIGIN + 10_000_000_000), RECEIVE).t == 10.0
-    assert a.convert(twist(ORIGIN + 10_000_000_000), RECEIVE).t == 10.0        # equal: accepted
-    assert_dropped(a, twist(ORIGIN + 9_500_000_000), 'stamp_backwards', match='older than the previous')
-    assert_dropped(a, twist(ORIGIN + 9_000_000_000), 'stamp_backwards')        # exactly jump_back_s
+    twist = _twist
+    assert a.convert(twist(ORIGIN + 10 * S), ORIGIN + 10 * S).t == 10.0
+    assert a.convert(twist(ORIGIN + 10 * S), ORIGIN + 10 * S).t == 10.0        # equal: accepted
+    assert_dropped(a, twist(ORIGIN + 9_500_000_000), 'stamp_backwards', receive_ns=ORIGIN + 10 * S,
+                   match='older than the previous')
+    assert_dropped(a, twist(ORIGIN + 9 * S), 'stamp_backwards', receive_ns=ORIGIN + 10 * S)   # exactly jump_back_s
     assert a.counters.time_jumps == 0
-    got = a.convert(twist(ORIGIN + 3_000_000_000), RECEIVE)                    # 7 s back: a looped bag
+    # 7 s back with the receive clock (a looped bag on sim time): a new time base at once
+    got = a.convert(twist(ORIGIN + 3 * S), ORIGIN + 3 * S)
     assert got is not None and got.t == 3.0
     assert a.counters.time_jumps == 1
-    assert a.convert(twist(ORIGIN + 3_100_000_000), RECEIVE).t == pytest.approx(3.1)
-    assert_dropped(a, twist(ORIGIN + 2_500_000_000), 'stamp_backwards')        # relative to the new series
+    assert a.convert(twist(ORIGIN + 3_100_000_000), ORIGIN + 3_100_000_000).t == pytest.approx(3.1)
+    assert_dropped(a, twist(ORIGIN + 2_500_000_000), 'stamp_backwards', receive_ns=ORIGIN + 3_200_000_000)
     assert a.counters.time_jumps == 1
     assert a.counters.accepted == 4 and a.counters.received == 7
     assert_invariant(a)
     # Per adapter: another input is not affected by this one's history.
     assert adapter('dvl', ma.TWIST_STAMPED).convert(twist(ORIGIN + 2_500_000_000), RECEIVE) is not None
+
+
+def test_one_rogue_stamp_far_back_or_ahead_is_dropped_not_a_new_time_base() -> None:
+    a = adapter('dvl', ma.TWIST_STAMPED)
+    for k in range(5):                                   # 10 Hz, stamps 50 ms behind the receive clock
+        assert a.convert(_twist(ORIGIN + 100 * S + k * S // 10), ORIGIN + 100 * S + k * S // 10 + S // 20)
+    rx = ORIGIN + 100 * S + 5 * S // 10
+    assert_dropped(a, _twist(ORIGIN), 'stamp_jump', receive_ns=rx, match='100.400 s older')
+    assert_dropped(a, _twist(ORIGIN + 200 * S), 'stamp_future', receive_ns=rx, match='ahead of its receive time')
+    got = a.convert(_twist(ORIGIN + 100_500_000_000), rx)          # the series goes on as before
+    assert got is not None and got.t == 100.5
+    assert a.counters.time_jumps == 0
+    # A gap (the sensor silent for 30 s) with the receive clock is no jump.
+    assert a.convert(_twist(ORIGIN + 130 * S), ORIGIN + 130 * S) is not None
+    assert a.counters.time_jumps == 0 and sum(a.counters.dropped.values()) == 2
+    assert_invariant(a)
+
+
+def test_a_flood_of_old_stamps_beside_valid_messages_never_confirms_a_jump() -> None:
+    a = adapter('ahrs', ma.IMU)
+    rng = random.Random(4)
+    for k in range(400):                                   # 20 s of 20 Hz valid, 40 rogues between each
+        t = ORIGIN + 50 * S + k * S // 20
+        assert a.convert(imu(ns=t), t) is not None
+        for _ in range(40):
+            a.convert(imu(ns=t - rng.choice((100 * S, 3 * S, 7 * S + rng.randrange(S)))), t)
+    assert a.counters.time_jumps == 0 and a.counters.accepted == 400
+    assert a.counters.dropped['stamp_jump'] == 400 * 40
+    # Also an orderly rogue series (stamps 100 s behind, advancing) is broken up by the valid ones.
+    for k in range(400):
+        t = ORIGIN + 70 * S + k * S // 20
+        assert a.convert(imu(ns=t), t) is not None
+        assert a.convert(imu(ns=t - 100 * S), t) is None
+    assert a.counters.time_jumps == 0
+
+
+def test_a_jump_of_one_input_alone_is_accepted_after_jump_confirm_s() -> None:
+    a = adapter('dvl', ma.TWIST_STAMPED, jump_confirm_s=2.0)
+    t0 = ORIGIN + 100 * S
+    assert a.convert(_twist(t0), t0) is not None
+    rx = t0 + S // 10                                      # its clock restarts 90 s back; receive goes on
+    got = None
+    for k in range(30):
+        got = a.convert(_twist(ORIGIN + 10 * S + k * S // 10), rx + k * S // 10)
+        if got is not None:
+            break
+    assert k == 20 and got.t == 12.0                       # 2 s of its own stamps, then a new time base
+    assert a.counters.time_jumps == 1 and a.counters.dropped['stamp_jump'] == 20
+    assert a.convert(_twist(ORIGIN + 12_100_000_000), rx + 21 * S // 10) is not None
+
+
+def test_every_input_jumping_together_is_a_clock_jump_at_once() -> None:
+    base = ma.TimeBase(ORIGIN)
+    dvl = adapter('dvl', ma.TWIST_STAMPED, time_base=base)
+    cmd = adapter('command', ma.JOINT_STATE, time_base=base)
+    t0 = ORIGIN + 100 * S                                   # a looped bag on the wall clock
+    assert dvl.convert(_twist(t0), t0) is not None
+    assert cmd.convert(joint_state(ma.FIN_JOINTS, t0, position=[0, 0, 0, 0]), t0) is not None
+    rx = t0 + S // 10
+    assert_dropped(dvl, _twist(ORIGIN + 1 * S), 'stamp_jump', receive_ns=rx)    # the first one alone: held off
+    got = cmd.convert(joint_state(ma.FIN_JOINTS, ORIGIN + S, position=[0, 0, 0, 0]), rx)
+    assert got is not None and got.t == 1.0 and cmd.counters.time_jumps == 1     # the second agrees
+    assert dvl.convert(_twist(ORIGIN + 1_100_000_000), rx + S // 10) is not None
+    assert dvl.counters.time_jumps == 1
 
 
 # --- drops: every reason ---------------------------------------------------------------------

@@ -114,3 +114,30 @@ def test_latch_validates_time_and_resets():
     assert latch.latched is None and latch.events == []
     with pytest.raises(ValueError, match='clear_s'):
         DiagnosisLatch(clear_s=0.0)
+
+
+def test_latch_keeps_a_fault_across_a_restart_of_time_until_fresh_evidence_decides():
+    latch = DiagnosisLatch(clear_s=30.0)
+    latch.update(10.0, DEFL)
+    latch.restart()                                           # the clock jumped back
+    assert latch.latched is DEFL and latch.rechecking
+    assert latch.update(1.0, None) is DEFL                    # the new time base starts low
+    for k in range(1, 1000):                                  # windows filling, stale: never cleared
+        assert latch.update(1.0 + 0.1 * k, None, judged=False) is DEFL
+    assert latch.rechecking
+    assert latch.update(101.0, DEFL) is DEFL and not latch.rechecking     # confirmed
+    latch.restart()
+    t = 0.0
+    while t < 29.85:                                          # judged, healthy: cleared after clear_s
+        t += 0.1
+        assert latch.update(t, None) is DEFL and latch.rechecking
+    assert latch.update(30.1, None) is None and not latch.rechecking
+    assert latch.events == [DEFL]
+
+
+def test_latch_does_not_clear_while_the_chain_cannot_judge():
+    latch = DiagnosisLatch(clear_s=30.0)
+    latch.update(10.0, DEFL)
+    assert latch.update(100.0, None, judged=False) is DEFL    # 90 s of stale inputs
+    assert latch.update(110.0, None) is DEFL                  # 10 s judged
+    assert latch.update(130.0, None) is None                  # 30 s judged

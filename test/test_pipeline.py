@@ -164,6 +164,35 @@ def test_clock_jump_backwards_resets_instead_of_faulting(trained):
     assert np.isfinite(mon.diagnosis.residual).all()
 
 
+def test_a_looped_fault_bag_keeps_its_fault_rechecking_until_fresh_evidence(trained):
+    """A restart of time alone never clears a latched fault (issue 9, item 2): it stays, marked
+    re-checking, until clear_s of judged healthy ticks clear it; then the fault is found again."""
+    from rudder_fd.bag.reader import open_bag
+    from rudder_fd.bag.samples import BagSamples
+    from rudder_fd.ros.status import describe
+
+    mon = _monitor(trained)
+    with open_bag(trained / 'fault') as bag:
+        samples = list(BagSamples(bag))
+    for s in samples:
+        mon.step(s)
+    assert mon.diagnosis.fault is not None and mon.diagnosis.fault.fin == 'starboard'
+    assert not mon.diagnosis.rechecking
+    seen = []
+    for s in samples:                     # the bag again from its start: the clock jumps back 200 s
+        d = mon.step(s)
+        seen.append((s.t, d))
+    assert mon.sync.counters.resets == 1
+    kept = [d for t, d in seen if t < 30.0]
+    assert all(d.fault is not None and d.fault.fin == 'starboard' and d.rechecking for d in kept)
+    assert kept[-1].status.value == 'WARN' and 're-checking' in describe(kept[-1])
+    cleared = [t for t, d in seen if d.fault is None]
+    assert cleared and 30.0 <= min(cleared) < 45.0          # clear_s of judged healthy ticks after warm-up
+    assert not any(d.rechecking for t, d in seen if t > 45.0)
+    last = mon.diagnosis
+    assert last.fault is not None and last.fault.fin == 'starboard' and not last.rechecking
+
+
 # -- bugs found by reading (issue 8), each pinned ---------------------------------------------------
 
 def test_cusum_levels_are_calibrated_on_the_threshold_the_monitor_uses(trained, monkeypatch):

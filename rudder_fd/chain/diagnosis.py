@@ -156,7 +156,12 @@ class DiagnosisLatch:
     * a report of an equal or less severe, different fault does not replace the latched one
       (the first report wins, so the latch does not flip between isolation candidates), but it
       counts as evidence of a fault;
-    * the latch clears once ``clear_s`` seconds have passed without any evidence.
+    * the latch clears once ``clear_s`` seconds of judged ticks have passed without any
+      evidence; ticks on which the chain cannot judge (stale inputs, windows still filling:
+      ``judged=False``) neither clear nor count: a fault is never cleared for want of data;
+    * :meth:`restart` (the clock jumped: a new time base) keeps the latched fault, marked
+      :attr:`rechecking` until fresh evidence confirms it or ``clear_s`` of judged ticks
+      without evidence clear it.
 
     Parameters
     ----------
@@ -175,8 +180,10 @@ class DiagnosisLatch:
         self.clear_s = float(clear_s)
         self.events: list[FaultEvent] = []
         self._latched: FaultEvent | None = None
-        self._last_evidence_t = -math.inf
+        self._quiet_s = 0.0          # judged time without evidence since the latest evidence
         self._last_t = -math.inf
+        self.rechecking = False
+        """True while a fault latched before a restart of time awaits fresh evidence."""
 
     @property
     def latched(self) -> FaultEvent | None:
@@ -187,22 +194,26 @@ class DiagnosisLatch:
         """Forget the latched fault, the event history and the clock."""
         self.events.clear()
         self._latched = None
-        self._last_evidence_t = -math.inf
+        self._quiet_s = 0.0
         self._last_t = -math.inf
+        self.rechecking = False
 
     def restart(self) -> None:
-        """A new time base (the clock jumped back): forget the latched fault and the clock, keep the events."""
-        self._latched = None
-        self._last_evidence_t = -math.inf
+        """A new time base (the clock jumped back): forget the clock, keep the latched fault (re-checking)
+        and the events."""
+        self._quiet_s = 0.0
         self._last_t = -math.inf
+        self.rechecking = self._latched is not None
 
-    def update(self, t: float, evidence: FaultEvent | None) -> FaultEvent | None:
+    def update(self, t: float, evidence: FaultEvent | None, judged: bool = True) -> FaultEvent | None:
         """Feed one tick.
 
         Parameters
         ----------
         t : time of the tick (s); must not go backwards
         evidence : the fault this tick's detectors report, or None
+        judged : False when the chain could not judge this tick (stale inputs, warm-up): its
+            time does not count toward clearing
 
         Returns
         -------
@@ -210,13 +221,18 @@ class DiagnosisLatch:
         """
         if t < self._last_t:
             raise ValueError(f'DiagnosisLatch: time went backwards ({t} < {self._last_t})')
+        dt = t - self._last_t if math.isfinite(self._last_t) else 0.0
         self._last_t = t
         latched = self._latched
         if evidence is None:
-            if latched is not None and t - self._last_evidence_t >= self.clear_s:
-                self._latched = None
+            if latched is not None and judged:
+                self._quiet_s += dt
+                if self._quiet_s >= self.clear_s:
+                    self._latched = None
+                    self.rechecking = False
             return self._latched
-        self._last_evidence_t = t
+        self._quiet_s = 0.0
+        self.rechecking = False
         if latched is None or evidence.severity > latched.severity or evidence.resolves(latched):
             self._latched = evidence
             self.events.append(evidence)

@@ -130,6 +130,8 @@ class Diagnosis:
     fault : the latched fault, or None
     stale : the inputs that are silent past their timeout
     residual, threshold : (4,) in CHANNELS order (NaN before the first prediction)
+    rechecking : True while the fault was latched before a restart of time (a looped bag, a
+        restarted simulator) and no fresh evidence has confirmed or cleared it yet
     """
 
     t: float
@@ -138,6 +140,7 @@ class Diagnosis:
     stale: tuple[str, ...]
     residual: tuple[float, float, float, float]
     threshold: tuple[float, float, float, float]
+    rechecking: bool = False
 
     @property
     def level(self) -> FaultLevel:
@@ -286,15 +289,17 @@ class Monitor:
         """Take one sample; run every monitor tick it completes; return the current diagnosis.
 
         When the sample restarts the synchronizer's series (the clock jumped back, or a gap
-        longer than its ``max_gap_s``), the previous verdict belongs to the old time base and is
-        replaced at once by WARMUP, before the first tick of the new series.
+        longer than its ``max_gap_s``), the windows restart at once: the verdict is WARMUP, or
+        the latched fault marked ``rechecking`` (a reset alone never clears a fault).
         """
         counters = self.sync.counters
         resets = counters.resets
         frames = self.sync.push(sample)
         if counters.resets != resets:
             nan4 = (math.nan,) * 4
-            self.diagnosis = Diagnosis(float(sample.t), Status.WARMUP, None, (), nan4, nan4)
+            fault = self.latch.latched
+            status = Status.WARMUP if fault is None else _status_of(fault)
+            self.diagnosis = Diagnosis(float(sample.t), status, fault, (), nan4, nan4, fault is not None)
         for frame in frames:
             self._tick(frame)
         return self.diagnosis
@@ -311,7 +316,7 @@ class Monitor:
         if frame.stale:
             if self.diagnosis.status is not Status.STALE:
                 self.reset()
-            fault = self.latch.update(frame.t, None)
+            fault = self.latch.update(frame.t, None, judged=False)
             self._publish(frame.t, Status.STALE, fault, frame.stale, None)
             return
         tf = self.front.push(frame)
@@ -340,7 +345,7 @@ class Monitor:
         event = current_event
         if event is None or (not event.resolved and deflection is not None and deflection.fin == event.fin):
             event = deflection        # the isolator's verdict on that fin knows more than "unloaded"
-        fault = self.latch.update(frame.t, event)
+        fault = self.latch.update(frame.t, event, judged=warm)
         status = Status.WARMUP if not warm and fault is None else _status_of(fault)
         record = self._publish(frame.t, status, fault, (), (residual, threshold))
         if self.on_tick is not None:
@@ -412,7 +417,7 @@ class Monitor:
         else:
             residual = tuple(float(v) for v in values[0])
             threshold = tuple(float(v) for v in values[1])
-        self.diagnosis = Diagnosis(t, status, fault, stale, residual, threshold)
+        self.diagnosis = Diagnosis(t, status, fault, stale, residual, threshold, self.latch.rechecking)
         return self.diagnosis
 
 

@@ -26,7 +26,8 @@ Middle, Large), ``fault_type`` (``deflection``, ``blade_off``, ``jam`` or empty)
 monitor's time origin, i.e. the first input's stamp floored to a whole second; for a
 rudder_fd bag, seconds from the bag start as in ``rudder-fd analyze``), ``detect_stamp``
 (the same as ROS time, s since the epoch), ``mission_time_s`` (time of this diagnosis, same
-origin), ``stale_inputs`` (comma-separated names of the silent inputs), and
+origin), ``stale_inputs`` (comma-separated names of the silent inputs), ``rechecking``
+(``true`` while a fault latched before a restart of time awaits fresh evidence), and
 ``residual_<channel>`` / ``threshold_<channel>`` for ``pitch`` (rad), ``roll`` (rad),
 ``yaw_acc`` (rad/s^2), ``yaw_rate`` (rad/s) (``nan`` before the first prediction).
 A fin's status carries ``fault_level``, ``fault_type``, ``direction``, ``offset_deg`` and
@@ -94,6 +95,8 @@ def describe(diag: Diagnosis, topics: Mapping[str, str] | None = None) -> str:
         return 'warming up: filling the monitor windows, no diagnosis yet'
     if fault is None:
         return f'all fins healthy: {ACTION[FaultLevel.NORMAL]}'
+    if diag.rechecking:
+        return f'{_fault_text(fault)} (re-checking after a restart of time)'
     return _fault_text(fault)
 
 
@@ -145,6 +148,7 @@ def fault_records(diag: Diagnosis, *, hardware_id: str, stamp_of: Any,
         ('detect_stamp', _num(stamp_of(fault.t_detect_s), '.3f') if fault else ''),
         ('mission_time_s', _num(diag.t, '.3f')),
         ('stale_inputs', ','.join(diag.stale)),
+        ('rechecking', 'true' if diag.rechecking else 'false'),
     ]
     values += [(f'residual_{c}', _num(v)) for c, v in zip(CHANNELS, diag.residual)]
     values += [(f'threshold_{c}', _num(v)) for c, v in zip(CHANNELS, diag.threshold)]

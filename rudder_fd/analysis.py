@@ -112,6 +112,7 @@ def analyze_bag(bag_path: Path, model_path: Path | None = None, *, config: Monit
             step(sample)
         truth = bag.truth()
         duration = bag.duration_s
+        damage = bag.damage
         dropped = dict(samples.dropped)
         dropped_by_reason = samples.dropped_by_reason()
     arrays = log.arrays()
@@ -142,6 +143,7 @@ def analyze_bag(bag_path: Path, model_path: Path | None = None, *, config: Monit
         'dropped_by_reason': dropped_by_reason,
         'rejected_nonfinite': dict(counters.rejected_nonfinite),
         'truth': faults if truth is not None else None,
+        'bag_damage': damage,
     }
     if out_dir is not None:
         out_dir = Path(out_dir)

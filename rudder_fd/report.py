@@ -82,9 +82,11 @@ class TickLog:
 
 
 def channel_stats(a: dict[str, np.ndarray], onset_s: float | None) -> dict[str, dict[str, Any]]:
-    """MAE, RMSE (in degrees) and the share outside the threshold per channel, on warm ticks."""
+    """MAE, RMSE (in degrees) and the share outside the threshold per channel, on judged ticks
+    (neither warming up nor stale)."""
     out: dict[str, dict[str, Any]] = {}
-    warm = a['status'] != Status.WARMUP.value if a['status'].size else np.zeros(0, bool)
+    no_verdict = (Status.WARMUP.value, Status.STALE.value)
+    warm = ~np.isin(a['status'], no_verdict) if a['status'].size else np.zeros(0, bool)
     res, thr, t = a['residual'], a['threshold'], a['t']
     for i, name in enumerate(CHANNELS):
         if res.shape[0] == 0 or not warm.any():

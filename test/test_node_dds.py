@@ -143,8 +143,8 @@ def _events(reports) -> list[tuple[str, str, str | None, float]]:
     out = []
     for r in reports:
         v = r.values
-        if not v.get('fault_type') or v.get('stale_inputs') == ALL_SILENT:
-            continue                    # the watchdog's STALE repeats the last fault of the previous bag
+        if not v.get('fault_type') or v.get('stale_inputs') == ALL_SILENT or v.get('rechecking') == 'true':
+            continue                    # the last fault of the previous bag (watchdog STALE, or kept re-checking)
         ev = (v['fault_type'], v['fin'], v['direction'] or None, float(v['detect_stamp']))
         if not out or out[-1][:3] != ev[:3] or abs(out[-1][3] - ev[3]) > 1e-3:
             out.append(ev)
@@ -165,7 +165,8 @@ def test_replayed_bag_gives_the_events_of_analyze(name, bags, ros, monitor):
         assert abs((got[3] - origin_s) - want['t_detect_s']) <= 1.0, (got, want)
     if name == 'healthy':
         assert online == []
-        assert {r.level_name for r in reports} <= {'OK', 'STALE'}
+        # the previous bag's fault is kept, re-checking, until clear_s of healthy ticks clear it
+        assert {r.level_name for r in reports if r.values.get('rechecking') != 'true'} <= {'OK', 'STALE'}
     else:
         assert online, f'{name}: no fault announced'
     assert monitor.poll() is None, 'the monitor died'

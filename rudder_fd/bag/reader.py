@@ -76,22 +76,40 @@ class Bag:
     topics : topic name -> :class:`TopicSummary`, in the bag's order
     time_origin_ns : stamp of t = 0 (rudder_fd bags record it; else ``start_ns``)
     stream_topics : logical stream name -> topic (as written; else the defaults)
+    damage : None for a sound bag; for one cut short (:mod:`rudder_fd.bag.salvage`: no mcap
+        footer, a torn sqlite3 page, no metadata.yaml) one line saying what is wrong and where
+        the readable part ends
     """
 
     def __init__(self, path: Path) -> None:
+        from rudder_fd.bag.salvage import is_cut_short, salvage, storage_file
+
         self.path = Path(path)
+        self.damage: str | None = None
         meta_path = self.path / 'metadata.yaml'
+        info: dict[str, Any] = {}
         if not meta_path.is_file():
-            raise BagError(f'{self.path} is not a rosbag2 bag (no metadata.yaml)')
-        try:
-            info = yaml.safe_load(meta_path.read_text(encoding='utf-8'))['rosbag2_bagfile_information']
-            self.storage: str = str(info['storage_identifier'])
-            self.version: int = int(info['version'])
-            self._reader = Reader(self.path)
-            self._reader.open()
-        except (ReaderError, yaml.YAMLError, OSError, KeyError, TypeError, ValueError) as exc:
-            reason = ' '.join(str(exc).split())
-            raise BagError(f'{self.path} is not a readable rosbag2 bag: {reason}') from None
+            try:
+                _, storage = storage_file(self.path)
+            except (BagError, OSError):
+                raise BagError(f'{self.path} is not a rosbag2 bag (no metadata.yaml)') from None
+            self.storage, self.version = storage, 0
+            self._reader = salvage(self.path, storage, 'no metadata.yaml (recording not closed)')
+        else:
+            try:
+                info = yaml.safe_load(meta_path.read_text(encoding='utf-8'))['rosbag2_bagfile_information']
+                self.storage: str = str(info['storage_identifier'])
+                self.version: int = int(info['version'])
+                self._reader = Reader(self.path)
+                self._reader.open()
+            except (ReaderError, yaml.YAMLError, OSError, KeyError, TypeError, ValueError) as exc:
+                why = is_cut_short(exc, info.get('storage_identifier', '')) if isinstance(exc, ReaderError) else None
+                if why is None:
+                    reason = ' '.join(str(exc).split())
+                    raise BagError(f'{self.path} is not a readable rosbag2 bag: {reason}') from None
+                self._reader = salvage(self.path, self.storage, why)
+        if not isinstance(self._reader, Reader):
+            self.damage = self._reader.damage
         reader = self._reader
         self.message_count: int = reader.message_count
         self.start_ns: int = reader.start_time if self.message_count else 0

@@ -45,6 +45,8 @@ from rudder_fd.vehicle import DetectionVehicle
 I_PITCH, I_ROLL, I_YAW_ACC, I_YAW_RATE = range(4)
 DEFLECTION_CHANNELS = (I_PITCH, I_ROLL, I_YAW_RATE)
 """Channels whose alarm starts isolation (yaw acceleration is too noisy on its own)."""
+_NAN4 = np.full(4, np.nan)
+_NAN4.flags.writeable = False
 BLADE_EVIDENCE_TICKS = 5
 """Ticks on end the blade must carry the load its apparent offset implies before a lost blade
 is ruled out (0.5 s at 10 Hz: the current sensor's noise averages out)."""
@@ -317,11 +319,14 @@ class Monitor:
             if self.diagnosis.status is not Status.STALE:
                 self.reset()
             fault = self.latch.update(frame.t, None, judged=False)
-            self._publish(frame.t, Status.STALE, fault, frame.stale, None)
+            self._no_verdict(self._publish(frame.t, Status.STALE, fault, frame.stale, None))
             return
         tf = self.front.push(frame)
-        if tf is None:
+        if tf is None:                          # the front end's first frame after a restart
             self.skipped_ticks += 1
+            fault = self.latch.update(frame.t, None, judged=False)
+            status = Status.WARMUP if fault is None else _status_of(fault)
+            self._no_verdict(self._publish(frame.t, status, fault, (), None))
             return
         measured, predicted, residual, threshold = self.engine.push(tf)
         current_event = self._current_event(frame.t, tf) if self._current is not None else None
@@ -350,6 +355,12 @@ class Monitor:
         record = self._publish(frame.t, status, fault, (), (residual, threshold))
         if self.on_tick is not None:
             self.on_tick(TickRecord(frame.t, measured, predicted, residual, threshold, alarm, record))
+
+    def _no_verdict(self, record: Diagnosis) -> None:
+        """A tick without residuals (stale inputs, a restart) is still a tick of the report: no
+        tick goes missing, so a gap is STALE ticks offline as live."""
+        if self.on_tick is not None:
+            self.on_tick(TickRecord(record.t, _NAN4, _NAN4, _NAN4, _NAN4, (False,) * 4, record))
 
     def _typed(self, t: float, found: Any, tf: Any) -> FaultEvent:
         """The isolator's verdict with its fault type, or unresolved among the types the evidence allows."""

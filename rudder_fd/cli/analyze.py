@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from rudder_fd.cli.inputs import add_input_arguments, input_settings
@@ -51,6 +52,9 @@ def run(args: argparse.Namespace) -> int:
     result = analyze_bag(args.bag, args.model, config=config, out_dir=args.out, figures=not args.no_figures,
                          options=input_options(settings), namespace=args.namespace)
     r = result.report
+    if r['bag_damage']:
+        print(f'WARNING: {args.bag} is cut short, analyzed to its readable end: {r["bag_damage"]}',
+              file=sys.stderr)
     print(f'{r["bag"]}: {r["duration_s"]:.0f} s, {r["ticks"]} ticks, {len(r["events"])} event(s); '
           f'final {r["final"]["status"]} ({r["final"]["level"]}); report in {args.out / "report.json"}')
     for e in r['events']:

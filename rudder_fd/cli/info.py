@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sys
 from dataclasses import asdict, dataclass
 from datetime import datetime, timezone
 from pathlib import Path
@@ -84,6 +85,8 @@ class BagInfo:
     depth: DepthStats | None
     dvl: DvlStats | None
     fins: list[FinLine]
+    damage: str | None = None
+    """None for a sound bag; else what is wrong and where its readable part ends (a bag cut short)."""
 
 
 def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -103,6 +106,8 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
 def run(args: argparse.Namespace) -> int:
     """Print the summary of ``args.bag``; return 0. Raises BagError for a path that is no bag."""
     info = summarize(args.bag)
+    if info.damage:
+        print(f'WARNING: {args.bag} is cut short, summarized to its readable end: {info.damage}', file=sys.stderr)
     if args.json:
         print(json.dumps(asdict(info), indent=2, sort_keys=True, default=str))
     else:
@@ -152,6 +157,7 @@ def summarize(path: Path) -> BagInfo:
             depth=DepthStats(min(depth), max(depth), float(np.mean(depth))) if depth else None,
             dvl=_dvl_stats(np.asarray(dvl_t), np.asarray(speed)) if dvl_t else None,
             fins=_fin_lines(FINS, np.asarray(currents), np.asarray(commands)),
+            damage=bag.damage,
         )
     return info
 
@@ -191,9 +197,10 @@ def format_text(info: BagInfo) -> str:
         f'start:     {info.start}',
         f'duration:  {info.duration_s:.3f} s',
         f'messages:  {info.message_count}',
-        '',
-        'topics:',
     ]
+    if info.damage:
+        out.append(f'damage:    cut short: {info.damage}')
+    out += ['', 'topics:']
     width = max((len(t.name) for t in info.topics), default=5)
     twidth = max((len(t.msgtype) for t in info.topics), default=4)
     for t in info.topics:

@@ -1,10 +1,14 @@
 """The ROS 2 monitor node: five input topics in, ``/rudder_fault`` and ``/diagnostics`` out.
 
 A thin shell around :class:`rudder_fd.chain.monitor.Monitor` (the same streaming core as
-``rudder-fd analyze``): each subscription callback turns its message into a sample with a
-validating adapter of :mod:`msg_adapters.validate` (bad messages dropped and counted) and
-steps the monitor; every monitor tick publishes the residual, threshold and prediction
-topics, and a change of the diagnosis publishes ``/rudder_fault`` at once. A wall-clock
+``rudder-fd analyze``): each subscription takes its messages as raw CDR bytes (no Python
+message is built) and a validating adapter of :mod:`msg_adapters.validate` turns them into
+samples with the decoders ``analyze`` uses for bags (bad messages dropped and counted, one
+warning per input per 10 s), then steps the monitor; a flood of bad messages therefore costs
+a few microseconds each and starves neither the valid inputs nor the timer. Every
+``/diagnostics`` period reports each input's message rate and drops, and names an input
+whose messages are mostly refused as misbehaving (WARN). Every monitor tick publishes the
+residual, threshold and prediction topics, and a change of the diagnosis publishes ``/rudder_fault`` at once. A wall-clock
 timer publishes ``/rudder_fault`` and ``/diagnostics`` at ``publish_rate_hz`` and marks the
 diagnosis STALE when no input arrived for ``silence_timeout_s`` (a stopped bag, a dead
 driver), since then no sample stamps advance the monitor's own clock.
@@ -63,6 +67,12 @@ FAULT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=Re
 """/rudder_fault: reliable, and transient local so a late subscriber gets the current verdict."""
 
 _LATENCY_WINDOW = 20000
+DROP_LOG_PERIOD_S = 10.0
+"""At most one warning per input per this many seconds (wall) about its dropped messages."""
+MISBEHAVING_SHARE = 0.5
+MISBEHAVING_MIN_DROPS = 10
+"""An input is misbehaving when, over one /diagnostics period, more than this share of its
+messages and at least this many were dropped."""
 
 
 def _descriptor(spec: ParamSpec) -> ParameterDescriptor:
@@ -135,7 +145,7 @@ class MonitorNode(Node):
             topic, msg_type = self.topics[kind]
             cls = _message_class(msg_type)
             self._subs.append(self.create_subscription(
-                cls, topic, lambda msg, a=adapter: self._on_input(a, msg), input_qos))
+                cls, topic, lambda raw, a=adapter: self._on_input(a, raw), input_qos, raw=True))
         self._fault_pub = self.create_publisher(DiagnosticArray, FAULT_TOPIC, FAULT_QOS)
         self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
         self._signal_pubs = tuple(self.create_publisher(Vector3Stamped, f'~/{name}', 10)
@@ -145,6 +155,8 @@ class MonitorNode(Node):
         self._published_key: tuple | None = None
         self._diag_override: Diagnosis | None = None
         self._latency_ms: deque[float] = deque(maxlen=_LATENCY_WINDOW)
+        self._next_drop_log = dict.fromkeys(self.adapters, -math.inf)
+        self._rate_mark = (time.monotonic(), {k: (0, 0) for k in self.adapters})   # (received, dropped)
         self._timer = None
         self._make_timer()
         off = '; checks off: ' + '; '.join(self.monitor.checks_off) if self.monitor.checks_off else ''
@@ -179,12 +191,15 @@ class MonitorNode(Node):
         return SetParametersResult(successful=True)
 
     # -- inputs ------------------------------------------------------------------------------
-    def _on_input(self, adapter: InputAdapter, msg: Any) -> None:
+    def _on_input(self, adapter: InputAdapter, raw: bytes) -> None:
         t0 = time.perf_counter()
-        sample = adapter.convert(msg, self.get_clock().now().nanoseconds)
+        sample = adapter.convert_raw(raw, self.get_clock().now().nanoseconds)
         if sample is None:
-            self.get_logger().warning(f'dropped a {adapter.kind} message: {adapter.last_error}',
-                                      throttle_duration_sec=10.0)
+            # rclpy's throttle_duration_sec costs ~0.35 ms a call: a flood would starve the node
+            now = time.monotonic()
+            if now >= self._next_drop_log[adapter.kind]:
+                self._next_drop_log[adapter.kind] = now + DROP_LOG_PERIOD_S
+                self.get_logger().warning(f'dropped a {adapter.kind} message: {adapter.last_error}')
             return
         self._last_arrival[adapter.kind] = time.monotonic()
         self._diag_override = None
@@ -201,8 +216,8 @@ class MonitorNode(Node):
             self._latency_ms.append((time.perf_counter() - t0) * 1e3)
 
     def _on_tick(self, rec: TickRecord) -> None:
-        if not self.settings['publish_signals']:
-            return
+        if not self.settings['publish_signals'] or math.isnan(rec.residual[0]):
+            return                  # a tick without residuals (stale inputs, windows restarting)
         stamp = self._stamp(rec.t)
         for pub, v in zip(self._signal_pubs, (rec.residual, rec.threshold, rec.predicted)):
             m = Vector3Stamped()
@@ -274,15 +289,28 @@ class MonitorNode(Node):
         overall = st.fault_records(diag, hardware_id=self.settings['hardware_id'], stamp_of=self._stamp_s,
                                    topics=self._topic_names)[0]
         pairs: list[tuple[str, Any]] = list(overall.values)
+        now = time.monotonic()
+        mark_t, marks = self._rate_mark
+        period = max(now - mark_t, 1e-3)
+        misbehaving = []
         for kind, adapter in self.adapters.items():
             c = adapter.counters
+            dropped = sum(c.dropped.values())
+            received_d, dropped_d = c.received - marks[kind][0], dropped - marks[kind][1]
+            marks[kind] = (c.received, dropped)
+            if dropped_d >= MISBEHAVING_MIN_DROPS and dropped_d > MISBEHAVING_SHARE * received_d:
+                misbehaving.append(f'{kind} ({self.topics[kind][0]}): {received_d / period:.0f} msg/s, '
+                                   f'{100.0 * dropped_d / received_d:.0f} % refused')
             pairs += [(f'{kind}.topic', self.topics[kind][0]), (f'{kind}.received', c.received),
-                      (f'{kind}.dropped', sum(c.dropped.values()))]
+                      (f'{kind}.dropped', dropped), (f'{kind}.rate_hz', received_d / period),
+                      (f'{kind}.drop_rate_hz', dropped_d / period)]
             pairs += [(f'{kind}.dropped.{reason}', n) for reason, n in sorted(c.dropped.items()) if n]
             if c.time_jumps:
                 pairs.append((f'{kind}.time_jumps', c.time_jumps))
+        self._rate_mark = (now, marks)
         counters = self.monitor.sync.counters
-        pairs += [('checks_off', '; '.join(self.monitor.checks_off) or 'none'),
+        pairs += [('misbehaving_inputs', ', '.join(m.split(' ', 1)[0] for m in misbehaving)),
+                  ('checks_off', '; '.join(self.monitor.checks_off) or 'none'),
                   ('ticks', self.monitor.ticks), ('resets', counters.resets),
                   ('events', len(self.monitor.events)), ('model', str(self.model_name)),
                   ('detector', self.settings['detector'])]
@@ -291,7 +319,11 @@ class MonitorNode(Node):
             pairs += [('latency_ms_p50', float(np.percentile(lat, 50))),
                       ('latency_ms_p99', float(np.percentile(lat, 99))),
                       ('latency_ms_max', float(lat.max())), ('latency_samples', lat.size)]
-        record = st.StatusRecord(f'{self.get_name()}: {st.DIAGNOSTIC_TASK}', overall.level, overall.message,
+        level, message = overall.level, overall.message
+        if misbehaving:     # the node's own health: a driver sending mostly garbage
+            level = max(level, st.WARN)
+            message += '; misbehaving input ' + '; '.join(misbehaving)
+        record = st.StatusRecord(f'{self.get_name()}: {st.DIAGNOSTIC_TASK}', level, message,
                                  self.settings['hardware_id'], st.status_values(pairs))
         self._diag_pub.publish(st.diagnostic_array([record], self.get_clock().now().to_msg()))
 

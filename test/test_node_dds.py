@@ -35,7 +35,6 @@ BAGS = {
     'healthy': ['--duration', '140', '--seed', '7'],
 }
 ALL_SILENT = ','.join(INPUTS)
-TRUTH_TOPICS = ('/sim/ground_truth', '/sim/rudder/angle')   # nobody subscribes to them here
 
 
 def _cli(*args: str) -> list[str]:
@@ -116,7 +115,7 @@ def monitor(ros, tmp_path_factory):
 def _replay(ros: Listener, bag: Path, *extra: str) -> None:
     """Play ``bag`` into the node and spin until the replay ends."""
     proc = subprocess.Popen(_cli('replay', str(bag), '--rate', str(RATE), '--wait-for-subscribers', '60',
-                                 *extra, '--exclude', *TRUTH_TOPICS),
+                                 *extra),   # the simulator's truth topics are not played: no one to wait for
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     ros.spin_until(lambda: proc.poll() is not None, 300, f'the replay of {bag.name}')
     output = proc.stdout.read()

@@ -136,8 +136,8 @@ def is_subsequence(part: list[bytes], whole: list[bytes]) -> bool:
     return all(any(x == y for y in rest) for x in part)
 
 
-def stop_with_sigint(proc: subprocess.Popen[str]) -> tuple[str, str]:
-    proc.send_signal(signal.SIGINT)
+def stop_with_sigint(proc: subprocess.Popen[str], sig: int = signal.SIGINT) -> tuple[str, str]:
+    proc.send_signal(sig)
     return proc.communicate(timeout=WAIT_S)
 
 
@@ -147,7 +147,7 @@ def test_replay_delivers_the_bag(bag: Recorded, listener: Listener, tmp_path: Pa
     listener.clear()
     stats_file = tmp_path / 'stats.json'
     proc = start_replay(str(bag.path), '--rate', str(RATE), '--wait-for-subscribers', str(WAIT_S),
-                        '--stats', str(stats_file))
+                        '--stats', str(stats_file), '--with-truth')
     try:
         def done() -> bool:
             return proc.poll() is not None and all(
@@ -202,8 +202,10 @@ def test_offered_qos_is_the_stored_one(bag: Recorded, listener: Listener) -> Non
     assert proc.returncode == 130, err
 
 
-def test_loop_jumps_the_clock_back_and_sigint_exits_130(bag: Recorded, listener: Listener,
-                                                        tmp_path: Path) -> None:
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
+def test_loop_jumps_the_clock_back_and_a_signal_exits_130(bag: Recorded, listener: Listener,
+                                                          tmp_path: Path, sig: int) -> None:
+    """SIGTERM (a process manager's stop) ends a replay as Ctrl-C does: summary, stats, 130."""
     listener.clear()
     stats_file = tmp_path / 'stats.json'
     proc = start_replay(str(bag.path), '--loop', '--rate', '50', '--topics', '/rudder/command',
@@ -220,7 +222,7 @@ def test_loop_jumps_the_clock_back_and_sigint_exits_130(bag: Recorded, listener:
             c = this_run()
             return sum(b < a for a, b in zip(c, c[1:])) >= 2
         assert listener.spin_until(jumped_back), 'the clock never jumped back twice'
-        out, err = stop_with_sigint(proc)
+        out, err = stop_with_sigint(proc, sig)
     finally:
         proc.kill()
     assert proc.returncode == 130, err
@@ -260,9 +262,8 @@ def test_topics_and_exclude_restrict(bag: Recorded, tmp_path: Path,
         '/rudder/command': len(bag.raw['/rudder/command']), BEST_EFFORT_TOPIC: len(bag.raw[BEST_EFFORT_TOPIC])}
     assert json.loads(stats_file.read_text())['clock'] == 0
 
-    stats_file = tmp_path / 'exclude.json'
+    stats_file = tmp_path / 'exclude.json'         # the simulator's truth is not played by default
     code, out, err = run_replay(capsys, str(bag.path), '--rate', '1000', '--stats', str(stats_file),
-                                '--exclude', '/sim/ground_truth', '/sim/rudder/angle',
                                 '--remap', '/rudder/command:=/renamed/command', '--start', '2', '--duration', '5')
     assert code == 0, err
     begin = bag.start_ns + 2_000_000_000

@@ -10,18 +10,21 @@ examples:
   rudder-fd replay bags/stbd_down
   rudder-fd replay bags/stbd_down --rate 10 --wait-for-subscribers 5
   rudder-fd replay bags/stbd_down --topics /ahrs/imu /rudder/command --start 60 --duration 30
-  rudder-fd replay bags/stbd_down --exclude /sim/ground_truth /sim/rudder/angle --loop
+  rudder-fd replay bags/stbd_down --exclude /rudder/current --loop
+  rudder-fd replay bags/stbd_down --with-truth
   rudder-fd replay bags/stbd_down --remap /ahrs/imu:=/vehicle/imu --rate 1000 --stats stats.json
 
-Publishes every topic of the bag (or the --topics, minus --exclude) with the QoS the bag
-stored for it (the first offered profile; reliable, volatile, keep last 10 if none), as the
-raw bytes of the bag, paced by the log times divided by --rate. /clock carries the bag
-time (rosgraph_msgs/Clock, best effort, keep last 1, as ros2 bag play --clock) in steps of
---clock-period of bag time (default: 100 per second of wall time, i.e. 0.01 s x rate), before
-the messages of that time; nodes that should
-follow the bag run with use_sim_time. With --loop the clock jumps back to the bag start at
-every pass. At the end (or on Ctrl-C, exit code 130) one line tells how many messages
-went out and the real-time factor reached; --stats writes the same as JSON
+Publishes every topic of the bag (or the --topics, minus --exclude) but the simulator's
+truth (/sim/ground_truth and /sim/rudder/angle of a rudder_fd bag; --with-truth plays them
+too), so that --wait-for-subscribers waits for the topics a monitor reads. Each goes out
+with the QoS the bag stored for it (the first offered profile; reliable, volatile, keep
+last 10 if none), as the raw bytes of the bag, paced by the log times divided by --rate.
+/clock carries the bag time (rosgraph_msgs/Clock, best effort, keep last 1, as ros2 bag
+play --clock) in steps of --clock-period of bag time (default: 100 per second of wall time,
+i.e. 0.01 s x rate), before the messages of that time; nodes that should follow the bag run
+with use_sim_time. With --loop the clock jumps back to the bag start at every pass. At the
+end (or on Ctrl-C or SIGTERM, exit code 130) one line tells how many messages went out and
+the real-time factor reached; --stats writes the same as JSON
 ({"topics": {topic: count}, "bag_s", "wall_s", "rate", "loops", "clock", "interrupted"}).
 --topics and --exclude take several names: put BAG before them (as in the examples).
 """
@@ -41,6 +44,8 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument('--topics', nargs='+', action='extend', metavar='T', help='play only these bag topics')
     p.add_argument('--exclude', nargs='+', action='extend', default=[], metavar='T',
                    help='do not play these bag topics (repeatable)')
+    p.add_argument('--with-truth', action='store_true',
+                   help="also play the simulator's truth topics (/sim/ground_truth, /sim/rudder/angle)")
     p.add_argument('--remap', action='append', default=[], metavar='FROM:=TO',
                    help='publish bag topic FROM (or /clock) as TO (repeatable)')
     p.add_argument('--start', type=float, default=0.0, metavar='S',
@@ -66,11 +71,14 @@ def run(args: argparse.Namespace) -> int:
     if args.stats is not None and not args.stats.parent.is_dir():
         raise ReplayError(f'cannot write stats {args.stats}: {args.stats.parent} is not a directory')
     options = ReplayOptions(
-        rate=args.rate, topics=args.topics, exclude=tuple(args.exclude),
+        rate=args.rate, topics=args.topics, exclude=tuple(args.exclude), truth=args.with_truth,
         remap=dict(parse_remap(spec) for spec in args.remap), clock=not args.no_clock,
         clock_period_s=args.clock_period, start_s=args.start, duration_s=args.duration,
         loop=args.loop, wait_for_subscribers_s=args.wait_for_subscribers)
-    stats = replay(args.bag, options)
+    from rudder_fd.cli.signals import sigterm_as_interrupt
+
+    with sigterm_as_interrupt():           # a process manager's stop: summary printed, exit 130
+        stats = replay(args.bag, options)
     print(stats.summary(), flush=True)
     if args.stats is not None:
         try:

@@ -87,8 +87,12 @@ class ReplayOptions:
     Attributes
     ----------
     rate : playback speed, bag seconds per wall second (> 0); 1 is real time
-    topics : bag topics to play (default None: all)
+    topics : bag topics to play (default None: all but the simulator's truth)
     exclude : bag topics not to play
+    truth : also play the simulator's truth topics of a rudder_fd bag (:data:`TRUTH_STREAMS`:
+        ``/sim/ground_truth``, ``/sim/rudder/angle``); off by default, as no monitor input
+        reads them (and ``wait_for_subscribers_s`` would wait for them in vain). Named in
+        ``topics``, a truth topic is played anyway.
     remap : bag topic (or ``/clock``) -> topic name to publish it on
     clock : publish ``/clock``
     clock_period_s : step of bag time between two ``/clock`` messages (s, > 0); None
@@ -108,6 +112,7 @@ class ReplayOptions:
     rate: float = 1.0
     topics: tuple[str, ...] | None = None
     exclude: tuple[str, ...] = ()
+    truth: bool = False
     remap: Mapping[str, str] = field(default_factory=dict)
     clock: bool = True
     clock_period_s: float | None = None
@@ -160,6 +165,10 @@ class ReplayTopic:
     count: int
 
 
+TRUTH_STREAMS: tuple[str, ...] = ('truth', 'truth_fins')
+"""Streams of a rudder_fd bag that only the simulator knows (not played unless asked for)."""
+
+
 def plan_topics(bag: Bag, options: ReplayOptions) -> tuple[ReplayTopic, ...]:
     """The topics of ``bag`` that ``options`` select, in the bag's order, remapped.
 
@@ -184,7 +193,10 @@ def plan_topics(bag: Bag, options: ReplayOptions) -> tuple[ReplayTopic, ...]:
     if bag.message_count and options.start_s * 1e9 > bag.end_ns - bag.start_ns:
         raise BagError(f'start {options.start_s:g} s is past the end of bag {bag.path} '
                        f'({bag.duration_s:.3f} s)')
+    truth = set() if options.truth else {bag.stream_topics.get(s) for s in TRUTH_STREAMS}
     wanted = set(bag.topics if options.topics is None else options.topics) - set(options.exclude)
+    if options.topics is None:
+        wanted -= truth
     planned = tuple(
         ReplayTopic(source=t.name, name=options.remap.get(t.name, t.name), msgtype=t.msgtype,
                     qos=t.qos[0] if t.qos else DEFAULT_QOS, count=t.count)

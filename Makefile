@@ -11,7 +11,7 @@ OUT    ?= build/demo
 export AMENT_PREFIX_PATH := $(CURDIR)/$(VENV)
 export PYTHONWARNINGS := ignore::DeprecationWarning:torch.jit
 
-.PHONY: venv demo model evaluate evaluate-dev test bench bench-node clean
+.PHONY: venv demo model evaluate evaluate-dev test bench bench-node soak clean
 
 venv: $(STAMP)
 
@@ -63,6 +63,11 @@ bench: $(STAMP)
 # The monitor node over DDS: replay rates, latency, CPU at 1x, RSS over 30 min at 20x (~35 min).
 bench-node: $(STAMP)
 	$(PY) -m rudder_fd.bench.node_speed
+
+# The node for 25 min at 20x (8.3 h of data) with a looped bag and a hostile burst every 3 min:
+# memory growth, lost /rudder_fault changes, /diagnostics gaps, replay exit on SIGINT (~26 min).
+soak: $(STAMP)
+	$(PY) -m rudder_fd.bench.soak
 
 clean:
 	rm -rf $(VENV) build install log .pytest_cache .hypothesis *.egg-info

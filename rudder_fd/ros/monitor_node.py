@@ -153,6 +153,7 @@ class MonitorNode(Node):
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._last_arrival = dict.fromkeys(self.adapters, -math.inf)   # steady s, per input
         self._published_key: tuple | None = None
+        self._verdict_seq = 0              # verdict changes published (verdict_seq on /rudder_fault)
         self._diag_override: Diagnosis | None = None
         self._latency_ms: deque[float] = deque(maxlen=_LATENCY_WINDOW)
         self._next_drop_log = dict.fromkeys(self.adapters, -math.inf)
@@ -248,12 +249,13 @@ class MonitorNode(Node):
     def _maybe_publish_fault(self, diag: Diagnosis) -> None:
         key = self._key(diag)
         if key != self._published_key:
+            self._verdict_seq += 1
             self._publish_fault(diag)
             self._log_change(diag)
 
     def _publish_fault(self, diag: Diagnosis) -> None:
         records = st.fault_records(diag, hardware_id=self.settings['hardware_id'], stamp_of=self._stamp_s,
-                                   topics=self._topic_names)
+                                   topics=self._topic_names, sequence=self._verdict_seq)
         stamp = self._stamp(diag.t) if self.time_base.origin_ns is not None else self.get_clock().now().to_msg()
         self._fault_pub.publish(st.diagnostic_array(records, stamp))
         self._published_key = self._key(diag)
@@ -311,7 +313,7 @@ class MonitorNode(Node):
         counters = self.monitor.sync.counters
         pairs += [('misbehaving_inputs', ', '.join(m.split(' ', 1)[0] for m in misbehaving)),
                   ('checks_off', '; '.join(self.monitor.checks_off) or 'none'),
-                  ('ticks', self.monitor.ticks), ('resets', counters.resets),
+                  ('ticks', self.monitor.ticks), ('resets', counters.resets), ('verdict_seq', self._verdict_seq),
                   ('events', len(self.monitor.events)), ('model', str(self.model_name)),
                   ('detector', self.settings['detector'])]
         if self._latency_ms:

@@ -27,7 +27,9 @@ monitor's time origin, i.e. the first input's stamp floored to a whole second; f
 rudder_fd bag, seconds from the bag start as in ``rudder-fd analyze``), ``detect_stamp``
 (the same as ROS time, s since the epoch), ``mission_time_s`` (time of this diagnosis, same
 origin), ``stale_inputs`` (comma-separated names of the silent inputs), ``rechecking``
-(``true`` while a fault latched before a restart of time awaits fresh evidence), and
+(``true`` while a fault latched before a restart of time awaits fresh evidence),
+``verdict_seq`` (from the node: how many verdict changes it has published; a subscriber that
+sees it skip a number has missed a change), and
 ``residual_<channel>`` / ``threshold_<channel>`` for ``pitch`` (rad), ``roll`` (rad),
 ``yaw_acc`` (rad/s^2), ``yaw_rate`` (rad/s) (``nan`` before the first prediction).
 A fin's status carries ``fault_level``, ``fault_type``, ``direction``, ``offset_deg`` and
@@ -123,7 +125,7 @@ def _type_value(fault: Any) -> str:
 
 
 def fault_records(diag: Diagnosis, *, hardware_id: str, stamp_of: Any,
-                  topics: Mapping[str, str] | None = None) -> list[StatusRecord]:
+                  topics: Mapping[str, str] | None = None, sequence: int | None = None) -> list[StatusRecord]:
     """The statuses of one ``/rudder_fault`` message (overall first, then one per fin).
 
     Parameters
@@ -132,6 +134,7 @@ def fault_records(diag: Diagnosis, *, hardware_id: str, stamp_of: Any,
     hardware_id : the vehicle's name, copied into every status
     stamp_of : ``t -> ROS time (s since the epoch)`` of monitor time ``t`` (s)
     topics : input name -> topic, named in the message of a STALE verdict
+    sequence : the number of verdict changes published so far (the node's ``verdict_seq``)
     """
     fault = diag.fault
     level = _LEVEL_OF_STATUS[diag.status]
@@ -150,6 +153,8 @@ def fault_records(diag: Diagnosis, *, hardware_id: str, stamp_of: Any,
         ('stale_inputs', ','.join(diag.stale)),
         ('rechecking', 'true' if diag.rechecking else 'false'),
     ]
+    if sequence is not None:
+        values.append(('verdict_seq', str(sequence)))
     values += [(f'residual_{c}', _num(v)) for c, v in zip(CHANNELS, diag.residual)]
     values += [(f'threshold_{c}', _num(v)) for c, v in zip(CHANNELS, diag.threshold)]
     text = describe(diag, topics)

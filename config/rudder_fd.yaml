@@ -55,6 +55,8 @@ rudder_fd_monitor:
     publish_rate_hz: 1.0
     # publish ~/residual, ~/threshold and ~/prediction every monitor tick (settable at run time)
     publish_signals: true
+    # also put one status per fin ('<node name>: fin top', ...) in /diagnostics, for diagnostic_aggregator and rqt_robot_monitor (config/diagnostic_analyzers.yaml) (settable at run time)
+    diagnostics_fins: true
     # hold samples up to this long (s, sample time) to feed them in stamp order, as a bag is read offline; 0 = at once (least latency). Set about 1 when replaying faster than real time, so a topic the scheduler delays does not look stale (range [0, 10])
     reorder_window_s: 0.0
     # subscription history depth of the inputs (sensor-data QoS, best effort); 1000 holds 1 s of a 50 Hz AHRS replayed at 20x while the node is busy (range [1, 100000])

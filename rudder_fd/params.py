@@ -154,6 +154,9 @@ SPECS: Final[tuple[ParamSpec, ...]] = (
               'clock); /rudder_fault is also published at once on every change', 0.1, 50.0, read_only=False),
     ParamSpec('publish_signals', True, 'publish ~/residual, ~/threshold and ~/prediction every monitor tick',
               read_only=False),
+    ParamSpec('diagnostics_fins', True, "also put one status per fin ('<node name>: fin top', ...) in "
+              '/diagnostics, for diagnostic_aggregator and rqt_robot_monitor (config/diagnostic_analyzers.yaml)',
+              read_only=False),
     ParamSpec('reorder_window_s', 0.0, 'hold samples up to this long (s, sample time) to feed them in stamp '
               'order, as a bag is read offline; 0 = at once (least latency). Set about 1 when replaying faster '
               'than real time, so a topic the scheduler delays does not look stale', 0.0, 10.0),

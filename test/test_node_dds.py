@@ -176,8 +176,11 @@ def test_diagnostics_follow_sim_time_and_count_inputs(ros, monitor, bags):
     start = len(ros.diagnostics)
     ros.spin_until(lambda: len(ros.diagnostics) > start, 10, '/diagnostics')
     last = ros.diagnostics[-1]
-    (status,) = last.status
+    status, *fins = last.status
     assert status.name == 'rudder_fd_monitor: Rudder fault monitor'
+    # one status per fin too, for diagnostic_aggregator (config/diagnostic_analyzers.yaml)
+    assert [f.name for f in fins] == [f'rudder_fd_monitor: fin {fin}' for fin in ('top', 'bottom', 'port', 'starboard')]
+    assert all(f.hardware_id == status.hardware_id for f in fins)
     values = {kv.key: kv.value for kv in status.values}
     for kind in INPUTS:
         assert int(values[f'{kind}.received']) > 0 and values[f'{kind}.dropped'] == '0'

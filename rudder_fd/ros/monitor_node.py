@@ -19,7 +19,9 @@ Topics (names relative to the node's namespace where not absolute):
   the layout of :mod:`rudder_fd.ros.status`;
 - ``/diagnostics`` (diagnostic_msgs/DiagnosticArray): one status named
   ``<node name>: Rudder fault monitor`` with the overall verdict, the input counters and the
-  node's processing latency, as diagnostic_updater publishes it;
+  node's processing latency, as diagnostic_updater publishes it, and (``diagnostics_fins``)
+  one per fin, ``<node name>: fin top`` ..., for diagnostic_aggregator
+  (``config/diagnostic_analyzers.yaml`` groups them);
 - ``~/residual``, ``~/threshold``, ``~/prediction`` (geometry_msgs/Vector3Stamped, frame
   ``base_link_frd``): x roll (rad), y pitch (rad), z yaw rate (rad/s), in the SNAME / FRD
   sense of the core (pitch nose up +, yaw rate to starboard +).
@@ -288,8 +290,9 @@ class MonitorNode(Node):
 
     def _publish_diagnostics(self) -> None:
         diag = self.diagnosis
-        overall = st.fault_records(diag, hardware_id=self.settings['hardware_id'], stamp_of=self._stamp_s,
-                                   topics=self._topic_names)[0]
+        records = st.fault_records(diag, hardware_id=self.settings['hardware_id'], stamp_of=self._stamp_s,
+                                   topics=self._topic_names)
+        overall = records[0]
         pairs: list[tuple[str, Any]] = list(overall.values)
         now = time.monotonic()
         mark_t, marks = self._rate_mark
@@ -327,7 +330,10 @@ class MonitorNode(Node):
             message += '; misbehaving input ' + '; '.join(misbehaving)
         record = st.StatusRecord(f'{self.get_name()}: {st.DIAGNOSTIC_TASK}', level, message,
                                  self.settings['hardware_id'], st.status_values(pairs))
-        self._diag_pub.publish(st.diagnostic_array([record], self.get_clock().now().to_msg()))
+        statuses = [record]
+        if self.settings['diagnostics_fins']:
+            statuses += st.fin_diagnostics(self.get_name(), records[1:])
+        self._diag_pub.publish(st.diagnostic_array(statuses, self.get_clock().now().to_msg()))
 
 
 def _warm_up(model: Any) -> None:

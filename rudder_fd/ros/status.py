@@ -37,6 +37,7 @@ A fin's status carries ``fault_level``, ``fault_type``, ``direction``, ``offset_
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
@@ -176,6 +177,16 @@ def fault_records(diag: Diagnosis, *, hardware_id: str, stamp_of: Any,
         )
         records.append(StatusRecord(FIN_PREFIX + fin, fin_level, message, hardware_id, fin_values))
     return records
+
+
+FIN_DIAGNOSTIC: Final[str] = 'fin {fin}'
+"""Name of a fin's status in ``/diagnostics``, after ``<node name>: ``."""
+
+
+def fin_diagnostics(node_name: str, fin_records: Sequence[StatusRecord]) -> list[StatusRecord]:
+    """The per-fin statuses of ``/rudder_fault`` renamed for ``/diagnostics`` (``<node>: fin top`` ...)."""
+    return [dataclasses.replace(r, name=f'{node_name}: ' + FIN_DIAGNOSTIC.format(fin=r.name[len(FIN_PREFIX):]))
+            for r in fin_records]
 
 
 def diagnostic_status(record: StatusRecord) -> Any:

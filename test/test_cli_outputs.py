@@ -109,3 +109,21 @@ def test_help_is_plain_text(command, capsys):
     assert main([command, '--help']) == 0
     out = capsys.readouterr().out
     assert not any(mark in out for mark in ('``', ':mod:', ':class:', ':func:', ':data:', ':meth:')), out
+
+
+def test_an_internal_error_is_one_line_and_exit_1_unless_the_traceback_is_asked_for(monkeypatch, capsys):
+    from rudder_fd import cli
+    from rudder_fd.cli import info
+
+    def broken(args):
+        raise TypeError("'<' not supported between instances of 'NoneType' and 'int'")
+
+    monkeypatch.setattr(info, 'run', broken)
+    monkeypatch.delenv(cli.TRACEBACK_ENV, raising=False)
+    assert cli.main(['info', 'somewhere']) == cli.EXIT_INTERNAL == 1
+    err = capsys.readouterr().err
+    assert err.count('\n') == 1 and err.startswith('ERROR: internal error (TypeError: ')
+    assert 'Traceback' not in err and cli.TRACEBACK_ENV in err
+    monkeypatch.setenv(cli.TRACEBACK_ENV, '1')
+    with pytest.raises(TypeError):
+        cli.main(['info', 'somewhere'])

@@ -9,17 +9,14 @@ ROS_PYTHON_CHECK_FIELDS=1; the subprocesses inherit them.
 """
 from __future__ import annotations
 
-import os
 import subprocess
-import sys
-import time
 from pathlib import Path
 
 import pytest
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.experimental import EventsExecutor
 
+from dds_helpers import SpinningNode, cli, monitor_process, ros_session
 from rudder_fd.analysis import analyze_bag
 from rudder_fd.bag.reader import open_bag
 from rudder_fd.ros.monitor_node import FAULT_QOS
@@ -37,28 +34,22 @@ BAGS = {
 ALL_SILENT = ','.join(INPUTS)
 
 
-def _cli(*args: str) -> list[str]:
-    return [sys.executable, '-m', 'rudder_fd', *args]
-
-
 @pytest.fixture(scope='module')
 def bags(tmp_path_factory):
     root = tmp_path_factory.mktemp('node_bags')
     out = {}
     for name, args in BAGS.items():
         path = root / name
-        subprocess.run(_cli('simulate', *args, '--out', str(path)), check=True, capture_output=True)
+        subprocess.run(cli('simulate', *args, '--out', str(path)), check=True, capture_output=True)
         out[name] = path
     return out
 
 
-class Listener:
+class Listener(SpinningNode):
     """/rudder_fault and /diagnostics of the node under test, collected by spinning."""
 
     def __init__(self) -> None:
-        self.node = rclpy.create_node('test_listener')
-        self.executor = EventsExecutor()
-        self.executor.add_node(self.node)
+        super().__init__(rclpy.create_node('test_listener'))
         self.reports = []
         self.diagnostics = []
         self.node.create_subscription(DiagnosticArray, '/rudder_fault', self._on_fault, FAULT_QOS)
@@ -69,52 +60,23 @@ class Listener:
         if report is not None:
             self.reports.append(report)
 
-    def spin_until(self, condition, timeout_s: float, what: str) -> None:
-        deadline = time.monotonic() + timeout_s
-        while not condition():
-            if time.monotonic() > deadline:
-                pytest.fail(f'timed out after {timeout_s} s waiting for {what}')
-            self.executor.spin_once(timeout_sec=0.05)
-
-    def close(self) -> None:
-        self.executor.shutdown()
-        self.node.destroy_node()
-
 
 @pytest.fixture(scope='module')
 def ros():
-    rclpy.init()
-    listener = Listener()
-    try:
+    with ros_session(Listener) as listener:
         yield listener
-    finally:
-        listener.close()
-        rclpy.try_shutdown()
 
 
 @pytest.fixture(scope='module')
 def monitor(ros, tmp_path_factory):
     log = tmp_path_factory.mktemp('monitor') / 'monitor.log'
-    with log.open('w') as sink:
-        proc = subprocess.Popen(_cli('monitor', '--use-sim-time', '-p', 'reorder_window_s:=1.0'),
-                                stdout=sink, stderr=subprocess.STDOUT)
-    try:
+    with monitor_process(['--use-sim-time', '-p', 'reorder_window_s:=1.0'], log) as proc:
         yield proc
-    finally:
-        proc.terminate()
-        try:
-            code = proc.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            code = proc.wait()
-        text = log.read_text()
-        assert code == 0, f'monitor exited with {code}:\n{text[-3000:]}'
-        assert 'Traceback' not in text, text[-3000:]
 
 
 def _replay(ros: Listener, bag: Path, *extra: str) -> None:
     """Play ``bag`` into the node and spin until the replay ends."""
-    proc = subprocess.Popen(_cli('replay', str(bag), '--rate', str(RATE), '--wait-for-subscribers', '60',
+    proc = subprocess.Popen(cli('replay', str(bag), '--rate', str(RATE), '--wait-for-subscribers', '60',
                                  *extra),   # the simulator's truth topics are not played: no one to wait for
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     ros.spin_until(lambda: proc.poll() is not None, 300, f'the replay of {bag.name}')
@@ -216,7 +178,7 @@ def test_a_silent_input_gives_stale_naming_it_then_recovery(ros, monitor, bags):
     (['--ros-args', '-p', 'ahrs_topc:=/imu'], "unknown parameter"),
 ])
 def test_bad_setup_stops_the_node_with_one_line(args, match, tmp_path):
-    proc = subprocess.run(_cli('monitor', *args), capture_output=True, text=True, timeout=120,
+    proc = subprocess.run(cli('monitor', *args), capture_output=True, text=True, timeout=120,
                           env=dict(os.environ, PYTHONWARNINGS='ignore'))
     assert proc.returncode == 2, proc.stderr
     lines = [line for line in proc.stderr.splitlines() if line.strip()]

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import os
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -17,11 +16,11 @@ import pytest
 import rclpy
 import rclpy.duration
 from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.experimental import EventsExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import Imu
 
+from dds_helpers import SpinningNode, cli, monitor_process, ros_session
 from rudder_fd.bench.hostile import Flood
 from rudder_fd.chain.synchronizer import INPUTS
 from rudder_fd.ros.monitor_node import FAULT_QOS
@@ -34,10 +33,6 @@ MAX_DIAGNOSTICS_GAP_S = 2.5
 ALL_SILENT = ','.join(INPUTS)
 
 
-def _cli(*args: str) -> list[str]:
-    return [sys.executable, '-m', 'rudder_fd', *args]
-
-
 def _one_core() -> None:
     os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
 
@@ -46,20 +41,19 @@ def _one_core() -> None:
 def bags(tmp_path_factory):
     root = tmp_path_factory.mktemp('hostile_bags')
     out = {'healthy': root / 'healthy', 'deflection': root / 'deflection'}
-    subprocess.run(_cli('simulate', '--duration', '60', '--seed', '5', '--out', str(out['healthy'])),
+    subprocess.run(cli('simulate', '--duration', '60', '--seed', '5', '--out', str(out['healthy'])),
                    check=True, capture_output=True)
-    subprocess.run(_cli('simulate', '--duration', '140', '--seed', '7', '--fault', 'starboard:deflection:-15@60',
+    subprocess.run(cli('simulate', '--duration', '140', '--seed', '7', '--fault', 'starboard:deflection:-15@60',
                         '--out', str(out['deflection'])), check=True, capture_output=True)
     return out
 
 
-class Listener:
+class Listener(SpinningNode):
     """/rudder_fault and /diagnostics of the node, with wall arrival times; a sim-time clock."""
 
     def __init__(self) -> None:
-        self.node = rclpy.create_node('hostile_listener', parameter_overrides=[Parameter('use_sim_time', value=True)])
-        self.executor = EventsExecutor()
-        self.executor.add_node(self.node)
+        super().__init__(rclpy.create_node('hostile_listener',
+                                           parameter_overrides=[Parameter('use_sim_time', value=True)]))
         self.reports: list[tuple[float, object]] = []
         self.diagnostics: list[tuple[float, int, str, dict[str, str]]] = []
         self.node.create_subscription(DiagnosticArray, '/rudder_fault', self._on_fault, FAULT_QOS)
@@ -79,52 +73,23 @@ class Listener:
     def spin(self, timeout: float) -> None:
         self.executor.spin_once(timeout_sec=timeout)
 
-    def spin_until(self, condition, timeout_s: float, what: str) -> None:
-        deadline = time.monotonic() + timeout_s
-        while not condition():
-            if time.monotonic() > deadline:
-                pytest.fail(f'timed out after {timeout_s} s waiting for {what}')
-            self.spin(0.05)
-
-    def close(self) -> None:
-        self.executor.shutdown()
-        self.node.destroy_node()
-
 
 @pytest.fixture(scope='module')
 def ros():
-    rclpy.init()
-    listener = Listener()
-    try:
+    with ros_session(Listener) as listener:
         yield listener
-    finally:
-        listener.close()
-        rclpy.try_shutdown()
 
 
 @pytest.fixture(scope='module')
 def monitor(ros, tmp_path_factory):
     log = tmp_path_factory.mktemp('hostile_monitor') / 'monitor.log'
-    with log.open('w') as sink:
-        proc = subprocess.Popen(_cli('monitor', '--use-sim-time'), stdout=sink, stderr=subprocess.STDOUT,
-                                preexec_fn=_one_core)
-    ros.spin_until(lambda: ros.diagnostics, 60, 'the monitor node')
-    try:
+    with monitor_process(['--use-sim-time'], log, preexec_fn=_one_core) as proc:
+        ros.spin_until(lambda: ros.diagnostics, 60, 'the monitor node')
         yield proc
-    finally:
-        proc.terminate()
-        try:
-            code = proc.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            code = proc.wait()
-        text = log.read_text()
-        assert code == 0, f'monitor exited with {code}:\n{text[-3000:]}'
-        assert 'Traceback' not in text, text[-3000:]
 
 
 def _start_replay(bag: Path, rate: float, *extra: str) -> subprocess.Popen:
-    return subprocess.Popen(_cli('replay', str(bag), '--rate', str(rate), *extra),
+    return subprocess.Popen(cli('replay', str(bag), '--rate', str(rate), *extra),
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
 

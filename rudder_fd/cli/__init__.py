@@ -31,6 +31,7 @@ COMMANDS: tuple[str, ...] = ('simulate', 'info', 'vehicle', 'train', 'analyze', 
 EXIT_USAGE = 2  # bad arguments or a RudderFdError, as argparse uses for usage errors
 EXIT_INTERRUPTED = 130  # 128 + SIGINT
 EXIT_BROKEN_PIPE = 141  # 128 + SIGPIPE, as a shell reports a tool killed by it
+EXIT_INTERNAL = 1  # an unexpected exception: a bug of ours
 
 DESCRIPTION = """\
 rudder_fd watches an AUV's sensor stream and tells which of its four fins (top, bottom,
@@ -82,6 +83,10 @@ def _exit_code(exc: SystemExit) -> int:
     return exc.code if isinstance(exc.code, int) else EXIT_USAGE
 
 
+TRACEBACK_ENV = 'RUDDER_FD_TRACEBACK'
+"""Set (non-empty) to see the traceback of an internal error instead of its one line."""
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``rudder-fd`` with ``argv`` (default ``sys.argv[1:]``) and return the exit code."""
     _quiet_torchscript_warnings()
@@ -120,6 +125,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         where = f': {exc.filename}' if exc.filename else ''
         print(f'ERROR: {exc.strerror or exc}{where}', file=sys.stderr)
         return EXIT_USAGE
+    except Exception as exc:  # noqa: BLE001 -- a bug of ours: one line for the user, the traceback on request
+        import os
+
+        if os.environ.get(TRACEBACK_ENV):
+            raise
+        text = ' '.join(str(exc).split())
+        print(f'ERROR: internal error ({type(exc).__name__}{": " + text if text else ""}); a bug in '
+              f'rudder_fd: please report it with the command line ({TRACEBACK_ENV}=1 shows the traceback)',
+              file=sys.stderr)
+        return EXIT_INTERNAL
 
 
 if __name__ == '__main__':

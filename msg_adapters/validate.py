@@ -29,7 +29,8 @@ Rules of :meth:`InputAdapter.convert`, in order:
 4. Jumps: each input's offset ``stamp - receive`` (the stamp against the node's clock, or a
    bag's log time) is tracked as the largest offset of its accepted messages (the smallest
    latency). A stamp more than ``jump_back_s`` further back than the previous one, or more
-   than ``jump_back_s`` ahead of that offset, is a jump. It is a clock jump (a looped bag, a
+   than ``jump_back_s`` ahead of that offset and of the newest stamp of every other input,
+   is a jump. It is a clock jump (a looped bag, a
    restarted simulator), accepted and counted in ``time_jumps``, when the receive clock
    jumped with it (the offset holds: a bag replayed on sim time), when another input of the
    same :class:`TimeBase` jumped by the same shift (every input jumps back together), or when
@@ -132,7 +133,7 @@ class TimeBase:
     a clock jump back). The origin never moves once fixed.
     """
 
-    __slots__ = ('_lock', '_origin_ns', '_shifts')
+    __slots__ = ('_lock', '_newest', '_origin_ns', '_shifts')
 
     def __init__(self, origin_ns: int | None = None) -> None:
         if origin_ns is not None and (isinstance(origin_ns, bool) or not isinstance(origin_ns, int)):
@@ -140,6 +141,17 @@ class TimeBase:
         self._origin_ns = origin_ns
         self._lock = threading.Lock()
         self._shifts: dict[str, tuple[int, int]] = {}
+        self._newest: dict[str, int] = {}
+
+    def note_accepted(self, kind: str, stamp_ns: int) -> None:
+        """Input ``kind`` accepted a message stamped ``stamp_ns`` (its newest, for :meth:`ahead_of_others`)."""
+        self._newest[kind] = stamp_ns
+
+    def ahead_of_others(self, kind: str, stamp_ns: int, tolerance_ns: int) -> bool:
+        """True if ``stamp_ns`` is more than ``tolerance_ns`` past the newest accepted stamp of every
+        other input (False while no other input has one)."""
+        others = [v for k, v in self._newest.items() if k != kind]
+        return bool(others) and stamp_ns > max(others) + tolerance_ns
 
     def shift_agrees(self, kind: str, shift_ns: int, receive_ns: int, tolerance_ns: int) -> bool:
         """Note that input ``kind`` sees its stamps jump by ``shift_ns`` against the receive clock;
@@ -312,7 +324,7 @@ class _PendingJump:
 
     first_ns: int      # stamp of the first
     last_ns: int       # stamp of the latest
-    offset_ns: int     # stamp - receive of the latest
+    offset_ns: int | None    # stamp - receive of the latest (None: no receive clock yet)
 
 
 class InputAdapter:
@@ -359,7 +371,7 @@ class InputAdapter:
         self._jump_ns = round(options.jump_back_s * 1e9)
         self._confirm_ns = round(options.jump_confirm_s * 1e9)
         self._prev_ns: int | None = None
-        self._offset_ns = 0                          # stamp - receive, the largest of the accepted ones
+        self._offset_ns: int | None = None           # stamp - receive, the largest of the accepted ones
         self._pending: _PendingJump | None = None
         self._signs = None if options.fin_signs == (1.0, 1.0, 1.0, 1.0) else options.fin_signs
         self._read: _Reader = self._reader(kind, msg_type)
@@ -395,6 +407,7 @@ class InputAdapter:
 
     def _accept(self, sample: Sample, stamp_ns: int, jumped: bool) -> Sample:
         self._prev_ns = stamp_ns
+        self.time_base.note_accepted(self.kind, stamp_ns)
         if jumped:
             self.counters.time_jumps += 1
         self._pending = None
@@ -427,39 +440,53 @@ class InputAdapter:
         """Raise a drop for a small step back or an unconfirmed jump; True for an accepted jump.
 
         On return (no drop) the message will be accepted and the tracked offset is updated.
+        A receive time <= 0 (a sim-time clock not started yet) gives no offset: it neither
+        seeds nor moves the tracked one.
         """
         prev = self._prev_ns
-        offset = stamp_ns - receive_ns
-        if prev is None:
-            self._offset_ns = offset
-            return False
+        offset = stamp_ns - receive_ns if receive_ns > 0 else None
         jump = self._jump_ns
+        if prev is None:
+            self._track(offset)
+            return False
         if stamp_ns >= prev:
-            if offset - self._offset_ns <= jump:
-                if offset > self._offset_ns:
-                    self._offset_ns = offset
-                return False
-            return self._jumped(stamp_ns, receive_ns, offset, 'stamp_future',
-                                f'{(offset - self._offset_ns) / 1e9:.3f} s ahead of its receive time')
+            ahead = offset is not None and self._offset_ns is not None and offset - self._offset_ns > jump
+            if ahead and self.time_base.ahead_of_others(self.kind, stamp_ns, jump):
+                return self._jumped(stamp_ns, receive_ns, offset, 'stamp_future',
+                                    f'{(offset - self._offset_ns) / 1e9:.3f} s ahead of its receive time '
+                                    f'and of the other inputs')
+            self._track(offset)
+            return False
         if prev - stamp_ns <= jump:
             raise _Drop('stamp_backwards',
                         f'stamp {stamp_ns / 1e9:.9f} s is {(prev - stamp_ns) / 1e9:.9f} s older than '
                         f'the previous {prev / 1e9:.9f} s (jump_back_s {self.options.jump_back_s:g})')
-        if abs(offset - self._offset_ns) <= jump:       # the receive clock jumped back with it
-            self._offset_ns = offset
+        if offset is not None and self._offset_ns is not None and abs(offset - self._offset_ns) <= jump:
+            self._offset_ns = offset                     # the receive clock jumped back with it
             return True
         return self._jumped(stamp_ns, receive_ns, offset, 'stamp_jump',
                             f'{(prev - stamp_ns) / 1e9:.3f} s older than the previous stamp')
 
-    def _jumped(self, stamp_ns: int, receive_ns: int, offset: int, reason: str, how: str) -> bool:
-        """A stamp off this input's time base: True once the jump is confirmed, else a drop."""
+    def _track(self, offset: int | None) -> None:
+        """Keep the largest offset (stamp - receive: the smallest latency) of the accepted messages."""
+        if offset is not None and (self._offset_ns is None or offset > self._offset_ns):
+            self._offset_ns = offset
+
+    def _jumped(self, stamp_ns: int, receive_ns: int, offset: int | None, reason: str, how: str) -> bool:
+        """A stamp off this input's time base: True once the jump is confirmed, else a drop.
+
+        A run of such messages is consistent while its stamps do not go back and its offset moves
+        by no more than ``jump_back_s`` from one to the next.
+        """
         jump = self._jump_ns
         p = self._pending
-        if p is None or stamp_ns < p.last_ns or abs(offset - p.offset_ns) > jump:
+        if (p is None or stamp_ns < p.last_ns or (offset is None) != (p.offset_ns is None)
+                or (offset is not None and abs(offset - p.offset_ns) > jump)):
             p = self._pending = _PendingJump(stamp_ns, stamp_ns, offset)
         else:
             p.last_ns, p.offset_ns = stamp_ns, offset
-        together = self.time_base.shift_agrees(self.kind, offset - self._offset_ns, receive_ns, jump)
+        together = (offset is not None and self._offset_ns is not None
+                    and self.time_base.shift_agrees(self.kind, offset - self._offset_ns, receive_ns, jump))
         if together or p.last_ns - p.first_ns >= self._confirm_ns:
             self._offset_ns = offset
             return True

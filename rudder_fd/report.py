@@ -89,15 +89,16 @@ def channel_stats(a: dict[str, np.ndarray], onset_s: float | None) -> dict[str, 
     warm = ~np.isin(a['status'], no_verdict) if a['status'].size else np.zeros(0, bool)
     res, thr, t = a['residual'], a['threshold'], a['t']
     for i, name in enumerate(CHANNELS):
-        if res.shape[0] == 0 or not warm.any():
+        if res.shape[0] == 0 or not (warm & np.isfinite(res[:, i])).any():
             out[name] = {'unit': UNITS[name], 'mae': None, 'rmse': None, 'outside_share': None,
                          'outside_share_after_onset': None}
             continue
-        r = np.degrees(res[warm, i])
-        outside = np.abs(res[warm, i]) > thr[warm, i]
+        judged = warm & np.isfinite(res[:, i])       # ticks without residuals (a restart) left out
+        r = np.degrees(res[judged, i])
+        outside = np.abs(res[judged, i]) > thr[judged, i]
         after = None
         if onset_s is not None:
-            sel = t[warm] >= onset_s
+            sel = t[judged] >= onset_s
             after = float(outside[sel].mean()) if sel.any() else None
         out[name] = {'unit': UNITS[name], 'mae': float(np.mean(np.abs(r))),
                      'rmse': float(np.sqrt(np.mean(r * r))), 'outside_share': float(outside.mean()),

@@ -312,10 +312,17 @@ def test_stamp_backwards_is_dropped_and_a_clock_jump_accepted() -> None:
     assert adapter('dvl', ma.TWIST_STAMPED).convert(twist(ORIGIN + 2_500_000_000), RECEIVE) is not None
 
 
+def _cmd(ns: int):
+    return joint_state(ma.FIN_JOINTS, ns, position=[0, 0, 0, 0])
+
+
 def test_one_rogue_stamp_far_back_or_ahead_is_dropped_not_a_new_time_base() -> None:
-    a = adapter('dvl', ma.TWIST_STAMPED)
+    base = ma.TimeBase(ORIGIN)
+    a = adapter('dvl', ma.TWIST_STAMPED, time_base=base)
+    cmd = adapter('command', ma.JOINT_STATE, time_base=base)
     for k in range(5):                                   # 10 Hz, stamps 50 ms behind the receive clock
-        assert a.convert(_twist(ORIGIN + 100 * S + k * S // 10), ORIGIN + 100 * S + k * S // 10 + S // 20)
+        t = ORIGIN + 100 * S + k * S // 10
+        assert a.convert(_twist(t), t + S // 20) and cmd.convert(_cmd(t), t + S // 20)
     rx = ORIGIN + 100 * S + 5 * S // 10
     assert_dropped(a, _twist(ORIGIN), 'stamp_jump', receive_ns=rx, match='100.400 s older')
     assert_dropped(a, _twist(ORIGIN + 200 * S), 'stamp_future', receive_ns=rx, match='ahead of its receive time')
@@ -326,6 +333,40 @@ def test_one_rogue_stamp_far_back_or_ahead_is_dropped_not_a_new_time_base() -> N
     assert a.convert(_twist(ORIGIN + 130 * S), ORIGIN + 130 * S) is not None
     assert a.counters.time_jumps == 0 and sum(a.counters.dropped.values()) == 2
     assert_invariant(a)
+
+
+def test_a_bag_replayed_fast_on_the_wall_clock_loses_nothing_across_a_gap() -> None:
+    """Stamps advancing 20x faster than the receive clock: a 3 s DVL gap (0.15 s of wall time)
+    is no jump ahead, because the other inputs went on too; a 1 s DVL period neither."""
+    base = ma.TimeBase(ORIGIN)
+    dvl = adapter('dvl', ma.TWIST_STAMPED, time_base=base)
+    cmd = adapter('command', ma.JOINT_STATE, time_base=base)
+    wall0 = ORIGIN + 5000 * S
+    accepted = 0
+    for k in range(400):                                  # 40 s of bag at 10 Hz, 2 s of wall
+        t = ORIGIN + k * S // 10
+        rx = wall0 + k * S // 200
+        assert cmd.convert(_cmd(t), rx) is not None
+        if k % 10 == 0 and not 100 <= k < 130:            # 1 Hz DVL, silent from 10 to 13 s
+            assert dvl.convert(_twist(t), rx) is not None, (k, dvl.last_error)
+            accepted += 1
+    assert dvl.counters.accepted == accepted and not dvl.counters.dropped and dvl.counters.time_jumps == 0
+
+
+def test_a_message_before_the_receive_clock_starts_does_not_blind_the_checks() -> None:
+    """Sim time before the first /clock: receive 0. It must not seed the offset (a rogue far
+    ahead would then pass, and every later valid message look like a jump)."""
+    base = ma.TimeBase(ORIGIN)
+    a = adapter('dvl', ma.TWIST_STAMPED, time_base=base)
+    cmd = adapter('command', ma.JOINT_STATE, time_base=base)
+    assert a.convert(_twist(ORIGIN + 10 * S), 0) is not None
+    assert cmd.convert(_cmd(ORIGIN + 10 * S), 0) is not None
+    for k in range(1, 6):
+        t = ORIGIN + 10 * S + k * S // 10
+        assert a.convert(_twist(t), t) is not None and cmd.convert(_cmd(t), t) is not None
+    t = ORIGIN + 10 * S + 6 * S // 10
+    assert_dropped(a, _twist(t + 100 * S), 'stamp_future', receive_ns=t)
+    assert a.convert(_twist(t), t) is not None and a.counters.time_jumps == 0
 
 
 def test_a_flood_of_old_stamps_beside_valid_messages_never_confirms_a_jump() -> None:

@@ -193,6 +193,21 @@ def test_a_looped_fault_bag_keeps_its_fault_rechecking_until_fresh_evidence(trai
     assert last.fault is not None and last.fault.fin == 'starboard' and not last.rechecking
 
 
+def test_a_dvl_reading_zero_speed_during_a_fault_is_no_crash(trained):
+    """A DVL that says 0 m/s (the vehicle stopped, or a broken driver's valid-looking message) while
+    the isolator weighs a fault: no roll balance at zero speed, never an exception (the soak found it)."""
+    from rudder_fd.bag.reader import open_bag
+    from rudder_fd.bag.samples import BagSamples
+
+    mon = _monitor(trained)
+    with open_bag(trained / 'fault') as bag:
+        for s in BagSamples(bag):
+            if isinstance(s, DvlSample) and 100.0 < s.t < 130.0:
+                s = replace(s, u=0.0, v=0.0, w=0.0)
+            mon.step(s)
+    assert mon.ticks > 1900
+
+
 # -- bugs found by reading (issue 8), each pinned ---------------------------------------------------
 
 def test_cusum_levels_are_calibrated_on_the_threshold_the_monitor_uses(trained, monkeypatch):

@@ -8,8 +8,12 @@ most of the mission. :func:`salvage` reads them up to their last complete record
 - mcap: the records after the header are walked by their length fields up to the first that
   is incomplete (or the data-end record); schemas, channels, messages and chunks up to there
   are read by rosbags' own unindexed scan;
-- sqlite3: a copy is padded with empty pages to the size its header states (SQLite then opens
-  it) and the messages are read in insertion order until the first unreadable one.
+- sqlite3: a copy (in the temporary directory) is padded with empty pages to the size its
+  header states (SQLite then opens it) and the messages are read in insertion order until the
+  first unreadable one.
+
+Messages come in file (insertion) order, which is log-time order as a recorder writes them;
+the monitor's adapters drop and count any that step back. Only single-file bags are read so.
 
 :class:`SalvagedReader` offers the part of ``rosbags.rosbag2.Reader`` that
 :class:`~rudder_fd.bag.reader.Bag` uses; its :attr:`~SalvagedReader.damage` says, in one
@@ -144,7 +148,7 @@ class SalvagedReader:
         size = padded.stat().st_size
         with padded.open('r+b') as fh:           # sparse: the missing pages read as zeros
             fh.truncate(max(size, page * pages))
-        self._db = sqlite3.connect(f'file:{padded}?immutable=1', uri=True)
+        self._db = sqlite3.connect(padded.as_uri() + '?immutable=1', uri=True)
         columns = {row[1] for row in self._db.execute('PRAGMA table_info(topics)')}
         qos = 'offered_qos_profiles' if 'offered_qos_profiles' in columns else "''"
         topics = self._db.execute(f'SELECT id, name, type, serialization_format, {qos} FROM topics ORDER BY id')
@@ -176,15 +180,20 @@ class SalvagedReader:
     def messages(self, connections: Collection[Connection] = ()) -> Iterator[tuple[Connection, int, bytes]]:
         """``(connection, log time ns, raw CDR)`` of the readable messages of ``connections``."""
         if self._mcap is not None:
-            yield from self._mcap.messages(connections=[c._replace(owner=self._mcap) for c in connections]
-                                           if connections else self._mcap.connections)
+            # in file order: without its index an mcap's messages cannot be merged by log time,
+            # and rosbags' own unindexed read stops at the first one out of order
+            yield from self._mcap.messages_scan([c._replace(owner=self._mcap) for c in connections]
+                                                if connections else self._mcap.connections)
             return
         wanted = {c.id: c for c in (connections or self.connections)}
         rows = self._db.execute('SELECT topic_id, timestamp, data FROM messages ORDER BY id')
-        for _, (topic_id, t_ns, data) in zip(range(self._readable), rows):
-            conn = wanted.get(topic_id)
-            if conn is not None:
-                yield conn, t_ns, data
+        try:
+            for _, (topic_id, t_ns, data) in zip(range(self._readable), rows):
+                conn = wanted.get(topic_id)
+                if conn is not None:
+                    yield conn, t_ns, data
+        except sqlite3.DatabaseError:
+            return                  # a row whose data lies in the torn part: the readable part ends
 
     def close(self) -> None:
         self.is_open = False

@@ -9,8 +9,10 @@ Publishes, at ``--rate`` messages per second of wall time for ``--duration`` s (
 Ctrl-C), messages of the input's type that the monitor must refuse, in a seeded random mix:
 NaN / inf values, a zero quaternion (Imu), joint names it does not know (JointState), a
 nanosecond field out of range, and stamps a little back, 100 s back or 100 s ahead of the
-node's clock (with ``--use-sim-time``, the replay's ``/clock``). Best-effort sensor-data QoS,
-as a driver would. At the end one line tells how many went out and at what rate.
+node's clock (with ``--use-sim-time``, the replay's ``/clock``). The "a little back" ones carry
+valid content (zeros): a slow input (a 5 Hz DVL in a dropout) may accept some, as it would a
+real driver's, and the monitor must take them without harm. Best-effort sensor-data QoS, as a
+driver would. At the end one line tells how many went out and at what rate.
 """
 from __future__ import annotations
 

@@ -232,7 +232,10 @@ class DiagnosisLatch:
                     self.rechecking = False
             return self._latched
         self._quiet_s = 0.0
-        self.rechecking = False
+        if latched is None or evidence.severity > latched.severity or evidence.resolves(latched):
+            self.rechecking = False              # a new verdict, from fresh evidence
+        elif latched.same_fault(evidence):
+            self.rechecking = False              # confirmed
         if latched is None or evidence.severity > latched.severity or evidence.resolves(latched):
             self._latched = evidence
             self.events.append(evidence)

@@ -335,11 +335,19 @@ class Isolator:
         else:
             self._since_saturated += 1
 
+    def _roll_balance(self, fin: str) -> float | None:
+        """:func:`estimate_offset_deg` over the window, or None where it cannot say: lift unknown, or
+        the vehicle not moving through the water (a DVL reading 0 m/s: no fin makes lift)."""
+        speed = float(np.mean(self._speed))
+        if not (math.isfinite(speed) and speed > 0.0):
+            return None
+        return estimate_offset_deg(float(np.mean(self._roll)), speed, fin, self.vehicle)
+
     def _offset(self, fin: str, sign: int, command_amplitude: float | None) -> float | None:
         """Offset estimate (deg): from the roll balance where roll is free and lift is known, else
         from the size of the autopilot's compensation (a lower bound until its integrators settle)."""
         if not self.roll_held:
-            est = estimate_offset_deg(float(np.mean(self._roll)), float(np.mean(self._speed)), fin, self.vehicle)
+            est = self._roll_balance(fin)
             if est is not None:
                 return est
         if command_amplitude is None:
@@ -454,7 +462,7 @@ class Isolator:
         (:data:`COMPENSATION_EXCESS`), so a larger command change belongs to a manoeuvre."""
         if self.roll_held:
             return True
-        est = estimate_offset_deg(float(np.mean(self._roll)), float(np.mean(self._speed)), fin, self.vehicle)
+        est = self._roll_balance(fin)
         if est is None:
             return True
         share, extra_deg = COMPENSATION_EXCESS

@@ -156,6 +156,10 @@ class MonitorNode(Node):
         self._last_arrival = dict.fromkeys(self.adapters, -math.inf)   # steady s, per input
         self._published_key: tuple | None = None
         self._verdict_seq = 0              # verdict changes published (verdict_seq on /rudder_fault)
+        self._internal_errors = 0
+        self._internal_errors_mark = 0
+        self._last_internal_error = ''
+        self._next_error_log = -math.inf
         self._diag_override: Diagnosis | None = None
         self._latency_ms: deque[float] = deque(maxlen=_LATENCY_WINDOW)
         self._next_drop_log = dict.fromkeys(self.adapters, -math.inf)
@@ -212,11 +216,26 @@ class MonitorNode(Node):
         monitor = self.monitor
         ticks = monitor.ticks
         for sample in samples:
-            diag = monitor.step(sample)
+            try:
+                diag = monitor.step(sample)
+            except Exception as exc:  # noqa: BLE001 -- a bug in the chain must not blind the vehicle
+                self._internal_error(exc)
+                continue
             if monitor.ticks != ticks:
                 self._maybe_publish_fault(diag)
         if monitor.ticks != ticks:
             self._latency_ms.append((time.perf_counter() - t0) * 1e3)
+
+    def _internal_error(self, exc: Exception) -> None:
+        """Count and log (once per DROP_LOG_PERIOD_S) an exception of the monitor; restart its windows."""
+        self._internal_errors += 1
+        self._last_internal_error = f'{type(exc).__name__}: {" ".join(str(exc).split())}'[:300]
+        now = time.monotonic()
+        if now >= self._next_error_log:
+            self._next_error_log = now + DROP_LOG_PERIOD_S
+            self.get_logger().error(f'internal error in the monitor, windows restarted (a bug: please report '
+                                    f'it): {self._last_internal_error}')
+        self.monitor.reset()
 
     def _on_tick(self, rec: TickRecord) -> None:
         if not self.settings['publish_signals'] or math.isnan(rec.residual[0]):
@@ -251,11 +270,12 @@ class MonitorNode(Node):
     def _maybe_publish_fault(self, diag: Diagnosis) -> None:
         key = self._key(diag)
         if key != self._published_key:
-            self._verdict_seq += 1
             self._publish_fault(diag)
             self._log_change(diag)
 
     def _publish_fault(self, diag: Diagnosis) -> None:
+        if self._key(diag) != self._published_key:      # a change, whoever publishes it
+            self._verdict_seq += 1
         records = st.fault_records(diag, hardware_id=self.settings['hardware_id'], stamp_of=self._stamp_s,
                                    topics=self._topic_names, sequence=self._verdict_seq)
         stamp = self._stamp(diag.t) if self.time_base.origin_ns is not None else self.get_clock().now().to_msg()
@@ -281,7 +301,7 @@ class MonitorNode(Node):
                 self._step(self.reorder.flush(), time.perf_counter())
             base = self.monitor.diagnosis
             nan4 = (math.nan,) * 4
-            override = Diagnosis(base.t, Status.STALE, base.fault, silent, nan4, nan4)
+            override = Diagnosis(base.t, Status.STALE, base.fault, silent, nan4, nan4, base.rechecking)
             if self._diag_override is None or self._key(override) != self._key(self._diag_override):
                 self._diag_override = override
                 self._maybe_publish_fault(override)
@@ -328,6 +348,11 @@ class MonitorNode(Node):
         if misbehaving:     # the node's own health: a driver sending mostly garbage
             level = max(level, st.WARN)
             message += '; misbehaving input ' + '; '.join(misbehaving)
+        if self._internal_errors != self._internal_errors_mark:
+            level = max(level, st.WARN)
+            message += f'; internal error in the monitor: {self._last_internal_error}'
+            self._internal_errors_mark = self._internal_errors
+        pairs.append(('internal_errors', self._internal_errors))
         record = st.StatusRecord(f'{self.get_name()}: {st.DIAGNOSTIC_TASK}', level, message,
                                  self.settings['hardware_id'], st.status_values(pairs))
         statuses = [record]

@@ -30,12 +30,14 @@ from rudder_fd.evaluation.suite import (CONFIG_BY_NAME, FAMILIES, FULL_PLANS, QU
 PACKAGE = Path(__file__).resolve().parent.parent
 SIM_SOURCES = ('sim', 'vehicle.py', 'fins.py', 'faults.py', 'samples.py', 'bag/writer.py', 'data',
                'evaluation/suite.py', '../msg_adapters/convert.py')
-CHAIN_SOURCES = ('chain', 'training.py', 'analysis.py', 'report.py', 'bag/samples.py', 'bag/reader.py', 'params.py',
+CHAIN_SOURCES = ('chain', 'training.py', 'analysis.py', 'report.py', 'bag/samples.py', 'bag/reader.py',
+                 'bag/salvage.py', 'params.py',
                  'vehicle.py', 'faults.py', 'fins.py', 'samples.py', '../msg_adapters')
 TRAIN_SOURCES = ('chain/synchronizer.py', 'chain/denoise.py', 'chain/features.py', 'chain/predictor',
                  'chain/residuals.py', 'chain/threshold.py', 'chain/allocation.py', 'chain/detectors.py',
                  'chain/current_model.py',
-                 'training.py', 'bag/samples.py', 'bag/reader.py', 'params.py', 'vehicle.py', '../msg_adapters')
+                 'training.py', 'bag/samples.py', 'bag/reader.py', 'bag/salvage.py', 'params.py', 'vehicle.py',
+                 '../msg_adapters')
 """What a trained model depends on (a change of isolation or diagnosis logic does not retrain)."""
 
 

@@ -127,3 +127,25 @@ def test_an_internal_error_is_one_line_and_exit_1_unless_the_traceback_is_asked_
     monkeypatch.setenv(cli.TRACEBACK_ENV, '1')
     with pytest.raises(TypeError):
         cli.main(['info', 'somewhere'])
+
+
+def test_exit_deadline_ends_a_process_stuck_in_c_after_sigint():
+    """What keeps `rudder-fd replay` exiting promptly when DDS does not return (issue 9, item 5)."""
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    script = Path(__file__).with_name('stuck_after_sigint.py')
+    proc = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True)
+    try:
+        line = proc.stdout.readline()           # the script says when its handler is in place
+        assert line == 'ready\n'
+        t0 = time.monotonic()
+        proc.send_signal(signal.SIGINT)
+        out, _ = proc.communicate(timeout=20)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130 and out == 'forced\n'
+    assert time.monotonic() - t0 < 10.0        # 1 s deadline (not the 20 s the C call would take)

@@ -80,6 +80,7 @@ class SoakResult:
     lost_changes: int = 0
     max_diagnostics_gap_s: float = float('nan')
     replay_exit_s: float = float('nan')
+    replay_line: str = ''
     node_exit: int | None = None
     final_values: dict[str, str] = field(default_factory=dict)
 
@@ -105,6 +106,7 @@ class SoakResult:
             f'{mark["max_diagnostics_gap_s"]})',
             f'  replay exit after SIGINT {self.replay_exit_s:.2f} s (goal < 2 s: {mark["replay_exit_s"]}); '
             f'node exit code {self.node_exit}',
+            f'  replay said: {self.replay_line}',
         ])
 
 
@@ -187,6 +189,7 @@ def soak(minutes: float, burst_every_s: float, seed: int = 0) -> SoakResult:
         t0 = time.monotonic()
         replay.stop(timeout_s=30.0)
         result.replay_exit_s = time.monotonic() - t0
+        result.replay_line = replay.tail(1)
         listener.spin_for(3.0, [node])
         wall = time.monotonic() - start
         result.data_hours = wall * RATE / 3600.0

@@ -66,7 +66,7 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
 def run(args: argparse.Namespace) -> int:
     """Replay, print the summary line, write --stats; 130 if interrupted."""
     from rudder_fd.cli import EXIT_INTERRUPTED
-    from rudder_fd.ros.replay import ReplayError, ReplayOptions, parse_remap, replay
+    from rudder_fd.ros.replay import ReplayError, ReplayOptions, ReplayStats, parse_remap, replay
 
     if args.stats is not None and not args.stats.parent.is_dir():
         raise ReplayError(f'cannot write stats {args.stats}: {args.stats.parent} is not a directory')
@@ -75,14 +75,34 @@ def run(args: argparse.Namespace) -> int:
         remap=dict(parse_remap(spec) for spec in args.remap), clock=not args.no_clock,
         clock_period_s=args.clock_period, start_s=args.start, duration_s=args.duration,
         loop=args.loop, wait_for_subscribers_s=args.wait_for_subscribers)
-    from rudder_fd.cli.signals import sigterm_as_interrupt
+    from rudder_fd.cli.signals import exit_deadline, sigterm_as_interrupt
 
-    with sigterm_as_interrupt():           # a process manager's stop: summary printed, exit 130
-        stats = replay(args.bag, options)
-    print(stats.summary(), flush=True)
-    if args.stats is not None:
-        try:
-            args.stats.write_text(json.dumps(stats.to_json(), indent=2) + '\n', encoding='utf-8')
-        except OSError as exc:
-            raise ReplayError(f'cannot write stats {args.stats}: {exc.strerror or exc}') from None
+    live: list[ReplayStats] = []
+
+    def forced() -> int:
+        # the DDS teardown (or a publish) did not return: report what went out, then exit anyway
+        if live:
+            live[0].interrupted = True
+            _report(live[0], args.stats, note=f' (exit forced {EXIT_DEADLINE_S:g} s after the signal)')
+        return EXIT_INTERRUPTED
+
+    with sigterm_as_interrupt(), exit_deadline(EXIT_DEADLINE_S, forced):
+        stats = replay(args.bag, options, on_start=live.append)
+    _report(stats, args.stats)
     return EXIT_INTERRUPTED if stats.interrupted else 0
+
+
+EXIT_DEADLINE_S = 1.5
+"""After Ctrl-C / SIGTERM the replay exits within this long (s), clean-up finished or not."""
+
+
+def _report(stats, path: Path | None, note: str = '') -> None:
+    """The summary line, and the --stats JSON."""
+    from rudder_fd.ros.replay import ReplayError
+
+    print(stats.summary() + note, flush=True)
+    if path is not None:
+        try:
+            path.write_text(json.dumps(stats.to_json(), indent=2) + '\n', encoding='utf-8')
+        except OSError as exc:
+            raise ReplayError(f'cannot write stats {path}: {exc.strerror or exc}') from None

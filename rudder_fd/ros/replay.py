@@ -32,7 +32,7 @@ import importlib
 import math
 import struct
 import time
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Final
@@ -458,7 +458,7 @@ class Replayer:
 
 
 def replay(bag_path: Path | str, options: ReplayOptions | None = None, *,
-           domain_id: int | None = None) -> ReplayStats:
+           domain_id: int | None = None, on_start: Callable[[ReplayStats], None] | None = None) -> ReplayStats:
     """Open the bag, play it on a node ``rudder_fd_replay`` in a private context, clean up.
 
     Ctrl-C (KeyboardInterrupt) or an external shutdown ends the playback early; the
@@ -470,6 +470,7 @@ def replay(bag_path: Path | str, options: ReplayOptions | None = None, *,
     bag_path : rosbag2 bag directory
     options : what to play and how fast (default :class:`ReplayOptions`)
     domain_id : ROS domain (default: ``ROS_DOMAIN_ID``)
+    on_start : called with the stats object (updated while playing) before the playback starts
 
     Raises
     ------
@@ -488,6 +489,8 @@ def replay(bag_path: Path | str, options: ReplayOptions | None = None, *,
             node = Node(NODE_NAME, context=context)
             try:
                 replayer = Replayer(node, bag, options)
+                if on_start is not None:
+                    on_start(replayer.stats)
                 try:
                     if options.wait_for_subscribers_s > 0:
                         replayer.wait_for_subscribers(options.wait_for_subscribers_s)

@@ -437,6 +437,13 @@ def _cli(*args: str) -> list[str]:
     return [sys.executable, '-m', 'rudder_fd', *args]
 
 
+def _sigint_default() -> None:
+    """In the child before exec: SIGINT back to its default. A benchmark started in the background
+    (``nohup ... &``) inherits SIGINT ignored, and so would its children: then the SIGINT that
+    stops them does nothing (the "did not exit within 30 s of SIGINT" of earlier runs)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 class Child:
     """A subprocess with its output in a log file; :meth:`close` never leaves it running."""
 
@@ -446,7 +453,7 @@ class Child:
         self._sink: IO[str] = log.open('w', encoding='utf-8')
         try:
             self.proc = subprocess.Popen(list(args), env=dict(env), stdout=self._sink, stderr=subprocess.STDOUT,
-                                         stdin=subprocess.DEVNULL)
+                                         stdin=subprocess.DEVNULL, preexec_fn=_sigint_default)
         except OSError as exc:
             self._sink.close()
             raise BenchError(f'cannot start the {name}: {exc}') from None

@@ -138,7 +138,9 @@ def test_exit_deadline_ends_a_process_stuck_in_c_after_sigint():
     from pathlib import Path
 
     script = Path(__file__).with_name('stuck_after_sigint.py')
-    proc = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True)
+    # SIGINT back to its default in the child: a suite started in the background hands it ignored
+    proc = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         line = proc.stdout.readline()           # the script says when its handler is in place
         assert line == 'ready\n'

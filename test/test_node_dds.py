@@ -9,6 +9,7 @@ ROS_PYTHON_CHECK_FIELDS=1; the subprocesses inherit them.
 """
 from __future__ import annotations
 
+import os
 import subprocess
 from pathlib import Path
 
@@ -145,7 +146,11 @@ def test_diagnostics_follow_sim_time_and_count_inputs(ros, monitor, bags):
     assert all(f.hardware_id == status.hardware_id for f in fins)
     values = {kv.key: kv.value for kv in status.values}
     for kind in INPUTS:
-        assert int(values[f'{kind}.received']) > 0 and values[f'{kind}.dropped'] == '0'
+        # each bag starts at the same stamp: the first messages of a replay may come before its
+        # /clock and are dropped as a jump not yet confirmed (stamp_jump); nothing else is dropped
+        dropped = int(values[f'{kind}.dropped'])
+        assert int(values[f'{kind}.received']) > 0 and dropped == int(values.get(f'{kind}.dropped.stamp_jump', 0))
+        assert dropped <= 0.01 * int(values[f'{kind}.received'])
     assert float(values['latency_ms_p99']) > 0
     # use_sim_time: the header follows the replayed /clock (the bags start 2026-01-01), not the wall clock
     with open_bag(bags['healthy']) as b:

@@ -102,11 +102,15 @@ def test_keyboard_interrupt_returns_130(fake_command):
     assert main(['fake']) == 130
 
 
-def test_other_exceptions_are_not_swallowed(fake_command):
+def test_other_exceptions_are_one_line_unless_the_traceback_is_asked_for(fake_command, monkeypatch, capsys):
     def buggy_run(args):
         raise ZeroDivisionError('bug')
 
     fake_command(buggy_run)
+    monkeypatch.delenv('RUDDER_FD_TRACEBACK', raising=False)
+    assert main(['fake']) == 1
+    assert capsys.readouterr().err.startswith('ERROR: internal error (ZeroDivisionError: bug)')
+    monkeypatch.setenv('RUDDER_FD_TRACEBACK', '1')
     with pytest.raises(ZeroDivisionError):
         main(['fake'])
 

@@ -502,15 +502,16 @@ class Child:
             self._sink.close()
 
 
-def ensure_bag(path: Path = BAG) -> Path:
-    """The 1 h healthy bag, simulated into ``path`` when it is not there yet."""
+def ensure_bag(path: Path = BAG, args: Sequence[str] = BAG_ARGS) -> Path:
+    """The bench bag (default the 1 h healthy one, ``args`` of ``rudder-fd simulate``), simulated
+    into ``path`` when it is not there yet."""
     if (path / 'metadata.yaml').is_file():
         return path
     if path.exists():
         shutil.rmtree(path)        # an interrupted simulation: our own cache
     path.parent.mkdir(parents=True, exist_ok=True)
-    print(f'simulating the 1 h healthy bag into {path} (about 10 s) ...', flush=True)
-    done = subprocess.run(_cli('simulate', *BAG_ARGS, '--out', str(path)), capture_output=True, text=True,
+    print(f'simulating {" ".join(args)} into {path} ...', flush=True)
+    done = subprocess.run(_cli('simulate', *args, '--out', str(path)), capture_output=True, text=True,
                           check=False)
     if done.returncode != 0 or not (path / 'metadata.yaml').is_file():
         shutil.rmtree(path, ignore_errors=True)

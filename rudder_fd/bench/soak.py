@@ -43,6 +43,7 @@ from rudder_fd.bench.node_speed import (
     Child,
     Listener,
     _cli,
+    ensure_bag,
     rss_mb,
     ros_environment,
     slope_per_hour,
@@ -110,23 +111,6 @@ class SoakResult:
         ])
 
 
-def ensure_soak_bag(path: Path = BAG) -> Path:
-    """The soak bag, simulated into ``path`` when it is not there yet."""
-    import shutil
-    import subprocess
-
-    if (path / 'metadata.yaml').is_file():
-        return path
-    shutil.rmtree(path, ignore_errors=True)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    print(f'simulating the soak bag into {path} ...', flush=True)
-    done = subprocess.run(_cli('simulate', *BAG_ARGS, '--out', str(path)), capture_output=True, text=True, check=False)
-    if done.returncode != 0:
-        shutil.rmtree(path, ignore_errors=True)
-        raise BenchError(f'rudder-fd simulate failed ({done.returncode}): {(done.stderr or done.stdout).strip()[-300:]}')
-    return path
-
-
 def lost_changes(sequence: list[int]) -> tuple[int, int]:
     """(distinct numbers seen, numbers skipped) of a stream of ``verdict_seq`` values in arrival order."""
     seen = sorted(set(sequence))
@@ -146,7 +130,7 @@ def soak(minutes: float, burst_every_s: float, seed: int = 0) -> SoakResult:
 
     from rudder_fd.bench.hostile import Flood
 
-    bag = ensure_soak_bag()
+    bag = ensure_bag(BAG, BAG_ARGS)
     LOGS.mkdir(parents=True, exist_ok=True)
     domain = random.SystemRandom().randint(1, 100)
     env = ros_environment(domain)

@@ -95,6 +95,17 @@ def test_an_sqlite3_bag_with_a_torn_last_page_is_read(bags, tmp_path):
     assert [e['fin'] for e in report['events']] == ['port']
 
 
+@pytest.mark.parametrize('cut', [1, 300, 4095])
+def test_an_sqlite3_tear_within_the_last_page_is_found(bags, cut):
+    """SQLite reads a short last page as zeros and calls the file sound: the size says otherwise."""
+    bag, file = _copy(bags, 'sqlite3', f'torn_{cut}')
+    with open_bag(bags / 'sqlite3') as b:
+        assert b.damage is None
+    _cut(file, file.stat().st_size - cut)
+    with open_bag(bag) as b:
+        assert b.damage and 'torn last page' in b.damage and b.message_count > 1000
+
+
 @pytest.mark.parametrize('storage, keep', [('mcap', 300), ('sqlite3', 100)])
 def test_a_bag_with_nothing_readable_is_one_error_line(bags, tmp_path, storage, keep):
     bag, file = _copy(bags, storage, f'empty_{storage}')

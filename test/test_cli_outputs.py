@@ -39,6 +39,13 @@ def test_out_under_a_file_is_one_line_before_any_work(command, a_file, capsys):
     assert 'is a file' in err and str(a_file) in err
 
 
+def test_train_refuses_a_model_name_without_pt_before_training(tmp_path, a_file, capsys):
+    for out in (tmp_path / 'model', a_file):
+        err = _one_error_line(capsys, ['train', '--vehicle', 'sailfish210', '--bag', 'no_such_bag',
+                                       '--out', str(out)])
+        assert "must end in '.pt'" in err and str(out) in err
+
+
 def test_checks_name_the_reason(tmp_path, a_file):
     with pytest.raises(OutputError, match='is a file, not a directory'):
         check_output_dir(a_file)

@@ -82,7 +82,7 @@ class Bag:
     """
 
     def __init__(self, path: Path) -> None:
-        from rudder_fd.bag.salvage import is_cut_short, salvage, storage_file
+        from rudder_fd.bag.salvage import is_cut_short, salvage, sqlite_torn, storage_file
 
         self.path = Path(path)
         self.damage: str | None = None
@@ -102,6 +102,10 @@ class Bag:
                 self.version: int = int(info['version'])
                 self._reader = Reader(self.path)
                 self._reader.open()
+                torn = sqlite_torn(self.path) if self.storage == 'sqlite3' else None
+                if torn is not None:          # SQLite opens it, reading the torn part as zeros
+                    self._reader.close()
+                    self._reader = salvage(self.path, self.storage, torn)
             except (ReaderError, yaml.YAMLError, OSError, KeyError, TypeError, ValueError) as exc:
                 why = is_cut_short(exc, info.get('storage_identifier', '')) if isinstance(exc, ReaderError) else None
                 if why is None:

@@ -222,6 +222,30 @@ def salvage(path: Path, storage: str | None, why: str) -> SalvagedReader:
     return SalvagedReader(file, kind, why)
 
 
+def sqlite_torn(path: Path) -> str | None:
+    """Why the sqlite3 bag at ``path`` is torn though SQLite opens it, or None.
+
+    SQLite reads a short last page as zeros and calls the database sound, so a tear of less
+    than a page is found here: the file is shorter than the pages its header states (where
+    that count is valid), or not a whole number of pages.
+    """
+    try:
+        file, kind = storage_file(Path(path), 'sqlite3')
+        with file.open('rb') as fh:
+            head = fh.read(100)
+        size = file.stat().st_size
+    except (BagError, OSError):
+        return None
+    if kind != 'sqlite3' or len(head) < 100 or not head.startswith(_SQLITE_MAGIC):
+        return None
+    page = struct.unpack('>H', head[16:18])[0]
+    page = 65536 if page == 1 else page
+    pages, counter, valid_for = (struct.unpack('>I', head[28:32])[0], struct.unpack('>I', head[24:28])[0],
+                                 struct.unpack('>I', head[92:96])[0])
+    short = size < page * pages if pages and valid_for == counter else size % page != 0
+    return 'damaged sqlite3 database (torn last page)' if short else None
+
+
 def is_cut_short(exc: BaseException, storage: str) -> str | None:
     """What a rosbags open error says about a bag cut short (for :attr:`SalvagedReader.damage`), or None."""
     text = str(exc)
@@ -232,5 +256,5 @@ def is_cut_short(exc: BaseException, storage: str) -> str | None:
     return None
 
 
-__all__ = ['SalvagedReader', 'is_cut_short', 'salvage', 'storage_file']
+__all__ = ['SalvagedReader', 'is_cut_short', 'salvage', 'sqlite_torn', 'storage_file']
 

@@ -34,7 +34,7 @@ from rudder_fd.chain.diagnosis import ACTION, LEVEL_OF, SEVERITY, DiagnosisLatch
 from rudder_fd.chain.features import FeatureFrontEnd
 from rudder_fd.chain.isolation import IsolationConfig, Isolator
 from rudder_fd.chain.residuals import Predictor, ResidualEngine
-from rudder_fd.chain.resolution import TypeResolver, degrees4
+from rudder_fd.chain.resolution import BladeLoadEvidence, TypeResolver, degrees4
 from rudder_fd.chain.synchronizer import Frame, Synchronizer
 from rudder_fd.chain.threshold import CHANNELS, ThresholdCalibration
 from rudder_fd.errors import ModelError
@@ -47,9 +47,6 @@ DEFLECTION_CHANNELS = (I_PITCH, I_ROLL, I_YAW_RATE)
 """Channels whose alarm starts isolation (yaw acceleration is too noisy on its own)."""
 _NAN4 = np.full(4, np.nan)
 _NAN4.flags.writeable = False
-BLADE_EVIDENCE_TICKS = 5
-"""Ticks on end the blade must carry the load its apparent offset implies before a lost blade
-is ruled out (0.5 s at 10 Hz: the current sensor's noise averages out)."""
 
 __all__ = ['CHANNELS', 'DetectorKind', 'Diagnosis', 'DeflectionAlarm', 'Monitor', 'MonitorConfig', 'Predictor',
            'ResidualEngine', 'Status', 'TickRecord']
@@ -258,8 +255,7 @@ class Monitor:
         self.resolver = TypeResolver(cfg.rate_hz, has_current=cfg.has_current,
                                      offset_follows_motion=not self.allocation.active[0] and vehicle.has_lift)
         self.latch = DiagnosisLatch(clear_s=cfg.clear_s)
-        self._blade_ticks = 0
-        self._blade_ticks_ok = False
+        self._blade = BladeLoadEvidence(cfg.rate_hz)
         nan4 = (math.nan,) * 4
         self.diagnosis = Diagnosis(0.0, Status.WARMUP, None, (), nan4, nan4)
         self.ticks = 0
@@ -284,8 +280,7 @@ class Monitor:
         self.alarm.reset()
         self.isolator.reset()
         self.resolver.reset()
-        self._blade_ticks = 0
-        self._blade_ticks_ok = False
+        self._blade.reset()
 
     def step(self, sample: Sample) -> Diagnosis:
         """Take one sample; run every monitor tick it completes; return the current diagnosis.
@@ -346,7 +341,7 @@ class Monitor:
             else:
                 self.isolator.release()
                 self.resolver.release()
-                self._blade_ticks, self._blade_ticks_ok = 0, False
+                self._blade.reset()
         event = current_event
         if event is None or (not event.resolved and deflection is not None and deflection.fin == event.fin):
             event = deflection        # the isolator's verdict on that fin knows more than "unloaded"
@@ -374,20 +369,15 @@ class Monitor:
         return FaultEvent.make(cands[0], found.fin, t)
 
     def _blade_carries(self, found: Any, tf: Any) -> bool:
-        """The fin's current shows its blade carrying the load of a deflected blade (so it is there),
-        on ``BLADE_EVIDENCE_TICKS`` ticks on end."""
+        """The fin's current shows its blade carrying the load of a deflected blade (so it is
+        there): :class:`~rudder_fd.chain.resolution.BladeLoadEvidence`."""
         pair = self._current.pair_evidence(found.fin) if self._current is not None else None
         if pair is None or found.offset_deg is None:
-            self._blade_ticks = 0
-            return self._blade_ticks_ok
+            return self._blade.present
         measured, per_rad, floor = pair
         i = FINS.index(found.fin)
         predicted = per_rad * abs(tf.commands[i] + tf.flow[i] + math.radians(found.offset_deg))
-        if predicted >= floor:
-            self._blade_ticks = self._blade_ticks + 1 if measured >= 0.5 * predicted else 0
-        if self._blade_ticks >= BLADE_EVIDENCE_TICKS:
-            self._blade_ticks_ok = True
-        return self._blade_ticks_ok
+        return self._blade.update(found.fin, measured, predicted, floor)
 
     def _current_event(self, t: float, tf: Any) -> FaultEvent | None:
         """The most severe current-based finding of this tick (jam > blade off), or None.
@@ -415,8 +405,7 @@ class Monitor:
             return FaultEvent.unresolved((FaultType.BLADE_OFF, FaultType.DEFLECTION), event.fin, t,
                                          direction_of(event.fin, 1 if stuck > 0 else -1), stuck)
         if offset is not None and event.fin == latched.fin:
-            blade_deg = math.degrees(tf.commands[i] + tf.flow[i]) + offset
-            if abs(blade_deg) <= self.resolver.tolerance(offset):
+            if self.resolver.fits_lost_blade(offset, math.degrees(tf.commands[i]), math.degrees(tf.flow[i])):
                 return FaultEvent.unresolved((FaultType.BLADE_OFF, FaultType.DEFLECTION), event.fin, t,
                                              latched.direction, offset)
         return event

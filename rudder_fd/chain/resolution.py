@@ -6,7 +6,8 @@ command puts it: an apparent offset ``o`` (deg). Three faults look like that:
 * a **deflection**: the blade sits a constant ``o`` from its command;
 * a **lost blade**: the fin makes no lift at all, as if its angle of attack were zero: the
   apparent offset is ``o ~= -(command + inflow)`` (the inflow angle at the fin from the
-  vehicle file's geometry, :attr:`~rudder_fd.chain.features.TickFeatures.flow`);
+  vehicle file's geometry, :attr:`~rudder_fd.chain.features.TickFeatures.flow`), up to the
+  error of the nominal lift slope and inflow (:attr:`ResolutionConfig.lost_blade_ratio`);
 * a **jam**: the blade stays where it stuck while the command moves on: ``o`` is the
   command's travel since the jam, so a jam can only look like an offset once the command
   has moved at least that far.
@@ -48,6 +49,13 @@ class ResolutionConfig:
     travel_span_s : how far back the command's range is looked at for the jam hypothesis (s)
     move_deg : command travel after the decision that lets motion settle the type (deg)
     confirm_s : a hypothesis the offset estimate contradicts this long on end is dropped (s)
+    lost_blade_ratio, small_offset_deg : an apparent offset smaller than ``small_offset_deg``
+        may be a lost blade's although it is up to ``lost_blade_ratio`` times larger or smaller
+        than the zero-lift offset ``-(command + inflow)``: the offset is scaled by the vehicle
+        file's nominal lift slope and the inflow comes from nominal geometry, and a real fin's
+        lift at a trim angle of a few degrees (the hull's and the other fins' downwash) is not
+        known better than that. Larger offsets must match the zero-lift one within the
+        tolerance, so a 15 deg stuck offset is a deflection at once
     """
 
     tolerance_deg: float = 2.5
@@ -55,13 +63,17 @@ class ResolutionConfig:
     travel_span_s: float = 20.0
     move_deg: float = 4.0
     confirm_s: float = 1.0
+    lost_blade_ratio: float = 1.5
+    small_offset_deg: float = 10.0
 
     def __post_init__(self) -> None:
-        for name in ('tolerance_deg', 'travel_span_s', 'move_deg', 'confirm_s'):
+        for name in ('tolerance_deg', 'travel_span_s', 'move_deg', 'confirm_s', 'small_offset_deg'):
             if not getattr(self, name) > 0:
                 raise ValueError(f'ResolutionConfig.{name} must be > 0, got {getattr(self, name)}')
         if not 0 <= self.tolerance_share < 1:
             raise ValueError(f'ResolutionConfig.tolerance_share must be in [0, 1), got {self.tolerance_share}')
+        if not (math.isfinite(self.lost_blade_ratio) and self.lost_blade_ratio >= 1):
+            raise ValueError(f'ResolutionConfig.lost_blade_ratio must be >= 1, got {self.lost_blade_ratio}')
 
 
 @dataclass
@@ -111,6 +123,20 @@ class TypeResolver:
         """How far (deg) an apparent offset may lie from a hypothesis' prediction and still fit it."""
         return max(self.config.tolerance_deg, self.config.tolerance_share * abs(offset_deg))
 
+    def fits_lost_blade(self, offset_deg: float, command_deg: float, flow_deg: float) -> bool:
+        """True if a lost blade explains the apparent offset (deg) of a fin at this command and
+        inflow (deg): the offset is the zero-lift one ``-(command + inflow)`` within the
+        tolerance, or (a small offset) of its sign and within
+        :attr:`ResolutionConfig.lost_blade_ratio` of it."""
+        zero_lift = -(command_deg + flow_deg)
+        tol = self.tolerance(offset_deg)
+        if abs(offset_deg - zero_lift) <= tol:
+            return True
+        if abs(offset_deg) >= self.config.small_offset_deg:
+            return False
+        r = self.config.lost_blade_ratio
+        return offset_deg * zero_lift > 0 and abs(zero_lift) / r - tol <= abs(offset_deg) <= r * abs(zero_lift) + tol
+
     @property
     def decided_at(self) -> float | None:
         """Time of the decision being resolved (s), or None."""
@@ -139,7 +165,7 @@ class TypeResolver:
             if self.offset_follows_motion and offset_deg is not None:
                 # the estimate follows the blade: drop what it keeps contradicting
                 tol = self.tolerance(offset_deg)
-                self._contradict(op, FaultType.BLADE_OFF, abs(offset_deg + command_deg + flow_deg) > tol)
+                self._contradict(op, FaultType.BLADE_OFF, not self.fits_lost_blade(offset_deg, command_deg, flow_deg))
                 if op.stuck_deg is not None:
                     self._contradict(op, FaultType.JAM, abs(command_deg + offset_deg - op.stuck_deg) > tol)
                 moved = command_deg - op.command0
@@ -172,7 +198,7 @@ class TypeResolver:
             # fin currents do (the current rules); without them a lost blade stays possible
             if not self.has_current:
                 cands.add(FaultType.BLADE_OFF)
-        elif abs(offset + command + flow) <= tol:          # as if the fin made no lift
+        elif self.fits_lost_blade(offset, command, flow):    # as if the fin made no lift
             cands.add(FaultType.BLADE_OFF)
         # a jam holds the blade where it stuck, so its angle (command + offset now) must be one
         # the fin was commanded to lately
@@ -187,6 +213,62 @@ class TypeResolver:
     def release(self) -> None:
         """The deflection alarm dropped; a new one starts a new decision."""
         self._open = None
+
+
+class BladeLoadEvidence:
+    """Whether an isolated fin's current shows its blade carrying the load its apparent offset
+    implies (so the blade is there: not lost), summed over the judged ticks since the decision.
+
+    A tick is judged where the pair partner gives the load per radian and the predicted load
+    ``per_rad * |command + inflow + offset|`` is measurable (at least the current rules' floor,
+    ``3`` sensor sigmas). The blade is present once, over at least ``min_s`` worth of judged
+    ticks, the measured load sums to ``present_ratio`` of the predicted (a lost blade carries
+    none; a deflected blade near zero angle of attack carries little, measurably) and lies
+    ``sigmas`` standard errors above zero. Summing, not ticks on end, lets a small load show
+    through the sensor's noise.
+
+    Parameters
+    ----------
+    rate_hz : monitor rate (Hz)
+    min_s : judged ticks needed (s at ``rate_hz``)
+    present_ratio : measured / predicted load that shows the blade (a lost blade reads about 0;
+        the current rules call a blade unloaded below 0.15)
+    sigmas : how far above zero the summed load must lie, in standard errors of the sum
+    """
+
+    def __init__(self, rate_hz: float, *, min_s: float = 1.0, present_ratio: float = 0.3,
+                 sigmas: float = 4.0) -> None:
+        if not (rate_hz > 0 and min_s > 0 and 0 < present_ratio < 1 and sigmas > 0):
+            raise ValueError('BladeLoadEvidence: rate_hz, min_s, sigmas must be > 0 and present_ratio in (0, 1)')
+        self.min_ticks = max(1, round(min_s * rate_hz))
+        self.present_ratio = float(present_ratio)
+        self.sigmas = float(sigmas)
+        self.reset()
+
+    def reset(self) -> None:
+        self._fin: str | None = None
+        self._n = 0
+        self._measured = self._predicted = 0.0
+        self._noise = 0.0
+        self.present = False
+
+    def update(self, fin: str, measured_a: float, predicted_a: float, floor_a: float) -> bool:
+        """One judged tick of ``fin``: measured and predicted load (A), the measurability floor
+        (A, 3 sensor sigmas); ticks below the floor do not count. Returns :attr:`present`."""
+        if fin != self._fin:
+            self.reset()
+            self._fin = fin
+        if self.present or not predicted_a >= floor_a or not math.isfinite(measured_a):
+            return self.present
+        self._n += 1
+        self._measured += measured_a
+        self._predicted += predicted_a
+        sigma = floor_a / 3.0
+        self._noise += sigma * sigma
+        if (self._n >= self.min_ticks and self._measured >= self.present_ratio * self._predicted
+                and self._measured >= self.sigmas * math.sqrt(self._noise)):
+            self.present = True
+        return self.present
 
 
 def degrees4(values) -> tuple[float, float, float, float]:

@@ -42,9 +42,11 @@ def check_output_dir(path: Path, option: str = '--out', *, may_exist: bool = Tru
     _writable_ancestor(path, option)
 
 
-def check_output_file(path: Path, option: str = '--out') -> None:
-    """Raise OutputError unless a file can be written at ``path``."""
+def check_output_file(path: Path, option: str = '--out', *, suffix: str | None = None) -> None:
+    """Raise OutputError unless a file (named ``*suffix`` if given) can be written at ``path``."""
     path = Path(path)
+    if suffix is not None and path.suffix != suffix:
+        raise OutputError(f"{option} {path}: must end in '{suffix}'")
     if path.is_dir():
         raise OutputError(f'{option} {path}: is a directory, not a file')
     _writable_ancestor(path, option)

@@ -54,7 +54,7 @@ def run(args: argparse.Namespace) -> int:
 
     if args.epochs < 1:
         raise RudderFdError(f'--epochs must be >= 1, got {args.epochs}')
-    check_output_file(args.out)               # before a long training, not after
+    check_output_file(args.out, suffix='.pt')   # before a long training, not after
     vehicle = load_vehicle(args.vehicle)
     settings = input_settings(args)
     s = train_model(args.bag, args.out, vehicle, method=Method(args.method), epochs=args.epochs,

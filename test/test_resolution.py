@@ -1,0 +1,72 @@
+"""The type resolver: lost blade or stuck offset, and the blade-load evidence that settles it."""
+import numpy as np
+import pytest
+
+from rudder_fd.chain.resolution import BladeLoadEvidence, ResolutionConfig, TypeResolver
+from rudder_fd.faults import FaultType
+
+RATE = 10.0
+
+
+def resolver(**kw):
+    return TypeResolver(RATE, has_current=True, offset_follows_motion=True, **kw)
+
+
+def test_a_lost_blade_explains_its_zero_lift_offset_within_the_lift_ratio():
+    r = resolver()
+    assert r.fits_lost_blade(-5.0, 4.0, 1.0)          # exactly -(command + inflow)
+    assert r.fits_lost_blade(-7.2, 4.9, -0.8)         # 1.76x: the nominal lift slope and inflow are off
+    assert not r.fits_lost_blade(5.0, 4.0, 1.0)       # the wrong sign: lift added, not lost
+    assert not r.fits_lost_blade(-15.0, 3.0, 0.5)     # far more than a lost blade can take away
+    assert not r.fits_lost_blade(-1.0, 12.0, 0.0)     # far less than a lost blade takes away
+    strict = resolver(config=ResolutionConfig(lost_blade_ratio=1.0))
+    assert not strict.fits_lost_blade(-7.2, 4.9, -0.8)
+
+
+def test_a_large_offset_is_a_deflection_at_once_and_a_small_one_stays_open():
+    r = resolver()
+    assert r.decide(1.0, 'port', -1, -15.0, 3.0, 0.5, blade_loaded=False) == (FaultType.DEFLECTION,)
+    r = resolver()
+    # a lost port blade at a 4 deg command, its offset estimated 1.7x too large
+    cands = r.decide(1.0, 'port', -1, -6.8, 4.0, 0.1, blade_loaded=False)
+    assert set(cands) == {FaultType.BLADE_OFF, FaultType.DEFLECTION}
+    # the current then shows the blade carrying load: it is there
+    assert r.decide(1.1, 'port', -1, -6.8, 4.0, 0.1, blade_loaded=True) == (FaultType.DEFLECTION,)
+
+
+def test_a_lost_blade_hypothesis_is_dropped_only_when_the_estimate_keeps_contradicting_it():
+    r = resolver()
+    assert len(r.decide(0.0, 'port', -1, -6.8, 4.0, 0.0, blade_loaded=False)) == 2
+    # the estimate stays where a lost blade at 1.7x puts it: both stay open
+    for k in range(1, 30):
+        assert len(r.decide(k / RATE, 'port', -1, -6.9, 4.0, 0.0, blade_loaded=False)) == 2
+    # the offset grows far beyond what the fin's angle can take away, for over confirm_s
+    for k in range(30, 45):
+        cands = r.decide(k / RATE, 'port', -1, -14.0, 4.0, 0.0, blade_loaded=False)
+    assert cands == (FaultType.DEFLECTION,)
+
+
+def test_config_checks_the_lost_blade_ratio():
+    with pytest.raises(ValueError, match='lost_blade_ratio'):
+        ResolutionConfig(lost_blade_ratio=0.5)
+
+
+def test_blade_load_evidence_finds_a_small_load_in_noise_and_never_a_lost_blade():
+    rng = np.random.default_rng(7)
+    sigma, predicted = 0.011, 0.045            # A: a blade at 2.5 deg, noise of the Sailfish sensor
+    floor = 3 * sigma
+    present = BladeLoadEvidence(RATE)
+    ticks = next((k for k in range(600) if present.update('port', 0.5 * predicted + rng.normal(0, sigma),
+                                                          predicted, floor)), None)
+    assert ticks is not None and ticks >= RATE - 1       # never before min_s of judged ticks
+    lost = BladeLoadEvidence(RATE)
+    assert not any(lost.update('port', rng.normal(0, sigma), predicted, floor) for _ in range(3000))
+    # below the floor a tick says nothing; another fin starts over
+    quiet = BladeLoadEvidence(RATE)
+    assert not any(quiet.update('port', 1.0, 0.5 * floor, floor) for _ in range(100))
+    assert present.present and not present.update('starboard', 0.0, predicted, floor)
+
+
+def test_blade_load_evidence_checks_its_arguments():
+    with pytest.raises(ValueError):
+        BladeLoadEvidence(RATE, present_ratio=1.5)

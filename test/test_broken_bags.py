@@ -140,3 +140,21 @@ def test_a_dvl_gap_is_stale_ticks_offline_as_live(bags):
     assert stale.size == pytest.approx(44, abs=2)             # 9.4 s minus the 5 s DVL timeout
     assert 65.0 < stale.min() < 65.3 and stale.max() < 69.6
     assert np.isnan(a['residual'][a['status'] == 'STALE']).all()
+
+
+def test_a_wrong_type_on_an_input_is_one_error_naming_topic_and_types(tmp_path):
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    String = store.types['std_msgs/msg/String']
+    bag = tmp_path / 'wrong_type'
+    with Writer(bag, version=8, storage_plugin=StoragePlugin.MCAP) as writer:
+        conn = writer.add_connection('/ahrs/imu', String.__msgtype__, typestore=store)
+        writer.write(conn, 1_000_000_000, store.serialize_cdr(String(data='hello'), String.__msgtype__))
+    proc = _cli('analyze', '--bag', str(bag), '--out', str(tmp_path / 'out'), '--no-figures')
+    assert proc.returncode == 2 and 'Traceback' not in proc.stderr
+    (line,) = proc.stderr.strip().splitlines()
+    assert line.startswith('ERROR:') and '/ahrs/imu' in line and 'std_msgs/msg/String' in line
+    assert 'sensor_msgs/msg/Imu' in line and 'ahrs_type' not in line     # the AHRS has one type: no such setting
+    assert not (tmp_path / 'out').exists()

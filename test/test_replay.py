@@ -246,6 +246,15 @@ def test_not_a_bag_is_one_error_line(tmp_path: Path) -> None:
 
 # --- in process (no subscribers needed) --------------------------------------------------------
 
+def test_a_remap_is_the_replays_own_not_rcls(bag: Recorded, tmp_path: Path) -> None:
+    """``FROM:=TO`` on the command line is not read by rcl too (its "deprecated" remap warning)."""
+    proc = subprocess.run([sys.executable, '-m', 'rudder_fd', 'replay', str(bag.path), '--rate', '1000', '--no-clock',
+                           '--duration', '2', '--remap', '/rudder/command:=/renamed/command'],
+                          cwd=REPO, text=True, capture_output=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert 'remap rule' not in proc.stderr and 'deprecated' not in proc.stderr, proc.stderr
+
+
 def run_replay(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, str, str]:
     code = main(['replay', *args])
     captured = capsys.readouterr()

@@ -69,8 +69,9 @@ class BagSamples:
 
                 also = [t for t in INPUT_TYPES[kind] if t != wanted]
                 hint = (f' (set {kind}_type: {info.msgtype} in the parameter file)' if info.msgtype in also else '')
+                setting = f'{kind}_type is {wanted}; ' if also else ''
                 raise BagError(f'bag {bag.path}: {topic} ({INPUT_NAMES[kind]}) holds {info.msgtype}, but '
-                               f'{kind}_type is {wanted}; {kind} accepts {", ".join(INPUT_TYPES[kind])}{hint}')
+                               f'{setting}{kind} accepts {", ".join(INPUT_TYPES[kind])}{hint}')
         self.time_base = TimeBase()
         self.adapters: dict[str, InputAdapter] = options.adapters(self.time_base)
 

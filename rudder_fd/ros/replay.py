@@ -484,7 +484,8 @@ def replay(bag_path: Path | str, options: ReplayOptions | None = None, *,
         for topic in plan_topics(bag, options):  # fail on bad input before starting DDS
             message_class(topic.msgtype, topic.source)
         context = Context()
-        rclpy.init(context=context, domain_id=domain_id)
+        # args: not sys.argv, whose FROM:=TO remaps are the replay's own, not rcl's
+        rclpy.init(args=['rudder-fd-replay'], context=context, domain_id=domain_id)
         try:
             node = Node(NODE_NAME, context=context)
             try:

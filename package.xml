@@ -28,7 +28,9 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <!-- torch (pinned, CPU build), numba and rosbags have no rosdep keys we rely on:
-       install them with pip from requirements.txt (pip install -r requirements.txt).
+       in a workspace, install them with pip from requirements-workspace.txt (README,
+       "Installing into a ROS 2 Jazzy workspace"); requirements.txt is the self-contained
+       set-up with the PyPI ROS wheels.
        test/test_package_xml.py checks this file against what the code imports. -->
 
   <test_depend>python3-pytest</test_depend>

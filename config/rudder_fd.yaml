@@ -3,7 +3,9 @@
 # stops the node with one line. Generated from rudder_fd/params.py; a test keeps them equal.
 #   rudder-fd monitor --params-file config/rudder_fd.yaml
 #   ros2 run rudder_fd monitor --ros-args --params-file config/rudder_fd.yaml
-rudder_fd_monitor:
+# /**/rudder_fd_monitor: this node in any namespace (a bare "rudder_fd_monitor:" reaches it only
+# in the root namespace: rcl would ignore it under -r __ns:=/auv1 or a launch namespace).
+/**/rudder_fd_monitor:
   ros__parameters:
     # TorchScript model from 'rudder-fd train'; empty: the shipped sailfish210 model (share/rudder_fd/models)
     model: ""

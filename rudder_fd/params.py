@@ -325,7 +325,9 @@ def yaml_text(specs: Sequence[ParamSpec] = SPECS, node_name: str = NODE_NAME) ->
         '# stops the node with one line. Generated from rudder_fd/params.py; a test keeps them equal.',
         '#   rudder-fd monitor --params-file config/rudder_fd.yaml',
         '#   ros2 run rudder_fd monitor --ros-args --params-file config/rudder_fd.yaml',
-        f'{node_name}:',
+        f'# /**/{node_name}: this node in any namespace (a bare "{node_name}:" reaches it only',
+        '# in the root namespace: rcl would ignore it under -r __ns:=/auv1 or a launch namespace).',
+        f'/**/{node_name}:',
         '  ros__parameters:',
     ]
     for s in specs:

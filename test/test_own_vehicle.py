@@ -206,3 +206,42 @@ def test_a_namespaced_node_reads_and_publishes_in_its_namespace(own, tmp_path):
     values = {kv.key: kv.value for kv in status.values}
     assert values['ahrs.topic'] == '/auv1/imu/data' and 'current.topic' not in values
     assert 'current' in values['checks_off']
+
+
+def test_the_shipped_parameter_file_reaches_a_namespaced_node_through_rcl(tmp_path):
+    """``--ros-args --params-file`` (what ros2 launch passes) under a namespace: the shipped key
+    ``/**/rudder_fd_monitor`` reaches the node; a bare node name would be ignored by rcl."""
+    rclpy = pytest.importorskip('rclpy')
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.experimental import EventsExecutor
+
+    shipped = Path(__file__).resolve().parents[1] / 'config' / 'rudder_fd.yaml'
+    params = tmp_path / 'params.yaml'
+    text = shipped.read_text(encoding='utf-8')
+    assert 'ahrs_topic: "ahrs/imu"' in text
+    params.write_text(text.replace('ahrs_topic: "ahrs/imu"', 'ahrs_topic: "imu/data"'), encoding='utf-8')
+    log = tmp_path / 'monitor.log'
+    with log.open('w') as sink:
+        node = subprocess.Popen([sys.executable, '-m', 'rudder_fd', 'monitor', '--ros-args', '-r', '__ns:=/auv2',
+                                 '--params-file', str(params)], stdout=sink, stderr=subprocess.STDOUT)
+    rclpy.init()
+    listener = rclpy.create_node('params_listener')
+    executor = EventsExecutor()
+    executor.add_node(listener)
+    diags = []
+    listener.create_subscription(DiagnosticArray, '/diagnostics', diags.append, 10)
+    try:
+        deadline = time.monotonic() + 60
+        while not any(s.name.endswith('Rudder fault monitor') for d in diags for s in d.status):
+            assert node.poll() is None and time.monotonic() < deadline, log.read_text()[-2000:]
+            executor.spin_once(timeout_sec=0.05)
+    finally:
+        node.terminate()
+        code = node.wait(timeout=20)
+        executor.shutdown()
+        listener.destroy_node()
+        rclpy.try_shutdown()
+    assert code == 0, log.read_text()[-2000:]
+    status = next(s for d in diags for s in d.status if s.name.endswith('Rudder fault monitor'))
+    values = {kv.key: kv.value for kv in status.values}
+    assert values['ahrs.topic'] == '/auv2/imu/data'

@@ -158,3 +158,20 @@ def test_exit_deadline_ends_a_process_stuck_in_c_after_sigint():
         proc.kill()
     assert proc.returncode == 130 and out == 'forced\n'
     assert time.monotonic() - t0 < 10.0        # 1 s deadline (not the 20 s the C call would take)
+
+
+def test_a_train_that_fails_after_training_leaves_the_old_model_as_it_was(tmp_path, capsys):
+    """Too short a bag to calibrate on: the error comes after the epochs, and the model already
+    at --out (and its metadata) must not be replaced by an uncalibrated one."""
+    bag = tmp_path / 'short'
+    assert main(['simulate', '--duration', '45', '--seed', '3', '--out', str(bag)]) == 0
+    out = tmp_path / 'models' / 'good.pt'
+    out.parent.mkdir()
+    out.write_bytes(b'the good model')
+    out.with_suffix('.json').write_text('{"threshold": {}}')
+    capsys.readouterr()
+    err = _one_error_line(capsys, ['train', '--vehicle', 'sailfish210', '--bag', str(bag), '--epochs', '1',
+                                   '--out', str(out), '--quiet'])
+    assert 'held-out ticks' in err
+    assert out.read_bytes() == b'the good model' and out.with_suffix('.json').read_text() == '{"threshold": {}}'
+    assert sorted(p.name for p in out.parent.iterdir()) == ['good.json', 'good.pt']

@@ -151,6 +151,18 @@ def test_a_wrong_fin_sign_shows_as_the_wrong_direction(own, tmp_path):
     assert good.angles[0] == -raw.angles[0] and good.angles[2] == raw.angles[2]
 
 
+def _stop(node, executor, listener) -> int:
+    """Stop the monitor subprocess and the listener's ROS; the monitor's exit code."""
+    import rclpy
+
+    node.terminate()
+    code = node.wait(timeout=20)
+    executor.shutdown()
+    listener.destroy_node()
+    rclpy.try_shutdown()
+    return code
+
+
 def test_a_namespaced_node_reads_and_publishes_in_its_namespace(own, tmp_path):
     rclpy = pytest.importorskip('rclpy')
     from diagnostic_msgs.msg import DiagnosticArray
@@ -192,11 +204,7 @@ def test_a_namespaced_node_reads_and_publishes_in_its_namespace(own, tmp_path):
         spin_until(lambda: any(s.name.endswith('Rudder fault monitor') for d in diags for s in d.status), 10,
                    '/diagnostics')
     finally:
-        node.terminate()
-        code = node.wait(timeout=20)
-        executor.shutdown()
-        listener.destroy_node()
-        rclpy.try_shutdown()
+        code = _stop(node, executor, listener)
     assert code == 0, log.read_text()[-2000:]
     found = [r.values for r in faults if r is not None and r.values.get('fault_type')]
     assert all((v['fin'], v['direction']) == ('starboard', 'down') for v in found)
@@ -236,11 +244,7 @@ def test_the_shipped_parameter_file_reaches_a_namespaced_node_through_rcl(tmp_pa
             assert node.poll() is None and time.monotonic() < deadline, log.read_text()[-2000:]
             executor.spin_once(timeout_sec=0.05)
     finally:
-        node.terminate()
-        code = node.wait(timeout=20)
-        executor.shutdown()
-        listener.destroy_node()
-        rclpy.try_shutdown()
+        code = _stop(node, executor, listener)
     assert code == 0, log.read_text()[-2000:]
     status = next(s for d in diags for s in d.status if s.name.endswith('Rudder fault monitor'))
     values = {kv.key: kv.value for kv in status.values}

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import hashlib
 import math
-import os
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from enum import Enum
@@ -257,15 +256,8 @@ def train_model(bags: Sequence[Path], out: Path, vehicle: DetectionVehicle, *, m
                        'val_fraction': val_fraction},
     }
     out.parent.mkdir(parents=True, exist_ok=True)
-    # the uncalibrated model goes to a scratch name: a run that fails from here on leaves a
-    # model already at ``out`` as it was
-    scratch = out.with_name(f'.{out.stem}.uncalibrated-{os.getpid()}.pt')
-    try:
-        save_model(scratch, trained, meta)
-        model = load_model(scratch)
-    finally:
-        for leftover in (scratch, scratch.with_suffix('.json')):
-            leftover.unlink(missing_ok=True)
+    save_model(out, trained, meta)
+    model = load_model(out)
     front = FeatureFrontEnd(rate_hz, vehicle.sensors, denoise=method.denoise)
     first = _residuals(model, None, calib_segments, rate_hz, window, front.kappa_out)
     res = np.concatenate([r for r, _ in first]) if first else np.zeros((0, 4))

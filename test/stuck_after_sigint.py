@@ -11,8 +11,8 @@ def forced() -> int:
 
 
 with exit_deadline(1.0, forced):
-    print('ready', flush=True)
     try:
+        print('ready', flush=True)      # inside the try: a SIGINT right after it is caught too
         time.sleep(30)
     except KeyboardInterrupt:
         ctypes.CDLL(None).sleep(20)     # a C call that does not return to Python for 20 s

@@ -2,7 +2,9 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
+import os
 from pathlib import Path
 
 from rudder_fd.cli.inputs import add_input_arguments, input_settings
@@ -57,9 +59,20 @@ def run(args: argparse.Namespace) -> int:
     check_output_file(args.out, suffix='.pt')   # before a long training, not after
     vehicle = load_vehicle(args.vehicle)
     settings = input_settings(args)
-    s = train_model(args.bag, args.out, vehicle, method=Method(args.method), epochs=args.epochs,
-                    seed=args.seed, progress=not args.quiet, options=input_options(settings),
-                    namespace=args.namespace)
+    # trained under a scratch name and moved to --out only when done: a run that fails or is
+    # stopped (calibration after the epochs, Ctrl-C) leaves a model already there as it was
+    out = Path(args.out)
+    scratch = out.with_name(f'.{out.stem}.training-{os.getpid()}.pt')
+    try:
+        s = train_model(args.bag, scratch, vehicle, method=Method(args.method), epochs=args.epochs,
+                        seed=args.seed, progress=not args.quiet, options=input_options(settings),
+                        namespace=args.namespace)
+        os.replace(scratch.with_suffix('.json'), out.with_suffix('.json'))
+        os.replace(scratch, out)
+    finally:
+        for leftover in (scratch, scratch.with_suffix('.json')):
+            leftover.unlink(missing_ok=True)
+    s = dataclasses.replace(s, path=out)
     units = {'pitch': ('deg', 1.0), 'roll': ('deg', 1.0), 'yaw_acc': ('deg/s^2', 1.0), 'yaw_rate': ('deg/s', 1.0)}
     print(f'wrote {s.path} and {s.path.with_suffix(".json").name}: {s.method.value} on {vehicle.name}, '
           f'{s.n_train_ticks} training and {s.n_val_ticks} held-out ticks, {s.elapsed_s:.0f} s')

@@ -151,7 +151,7 @@ def _step_command(n, deg, at=10):
 
 def test_blade_off_detected_at_15_deg_and_2_mps():
     rng = np.random.default_rng(4)
-    n = 80
+    n = 140
     cur = IDLE + rng.normal(0.0, 0.01, (n, 4))  # no load at all on any fin
     cur[10:13, 3] += 1.0  # start spike of the commanded fin
     cmd = _step_command(n, 15.0)
@@ -159,13 +159,15 @@ def test_blade_off_detected_at_15_deg_and_2_mps():
     states = _run(CurrentFaultDetector(RATE, stall_a=2.5, load_model=MODEL), cur, cmd)
     first = next(k for k, s in enumerate(states) if s[3] is not None)
     # step at tick 10 (1.0 s): 0.5 s transient skipped; 12 judged ticks (80 % of the 1.5 s hold)
-    # show no load by tick 26 (16.2 deg); the verdict waits until the command has spanned 30 %
-    # of its largest angle since (a blade stuck with no lift at 16.2 deg would read unloaded up
-    # to 19.1 deg): tick 61, 23.2 deg
-    assert first == 61
-    ev = states[first][3]
-    assert (ev.type, ev.onset_s, ev.detect_s, ev.resolved) == (FaultType.BLADE_OFF, 1.5, 6.1, True)
-    assert all(s[3] is not None for s in states[61:])
+    # show no load by tick 26 (16.2 deg). Held unloaded 8 s (blade_long_s) with the command
+    # spanning less than half its largest angle: unresolved at tick 95 (lost, or stuck with no
+    # lift near these angles); resolved once it has spanned half of it: tick 107, 32.4 deg
+    assert first == 95 and states[first][3].resolved is False
+    resolved = next(k for k, s in enumerate(states) if s[3] is not None and s[3].resolved)
+    assert resolved == 107
+    ev = states[resolved][3]
+    assert (ev.type, ev.onset_s, ev.detect_s, ev.resolved) == (FaultType.BLADE_OFF, 1.5, 10.7, True)
+    assert all(s[3] is not None for s in states[95:])
     assert all(s[i] is None for s in states for i in range(3))  # commanded 0: cannot judge
 
 
@@ -296,6 +298,27 @@ def test_current_levels_are_fitted_not_copied():
     assert CurrentFaultDetector(RATE, load_model=None)._jam_level == [math.inf] * 4
 
 
+def test_a_deflected_partner_is_no_reference_for_a_blade():
+    """Starboard deflected +26 deg carries far more than its command gives it: port, compared
+    with it, would read unloaded (4 / 30 of its load) though its blade is there."""
+    rng = np.random.default_rng(8)
+    n = 300
+    cmd = np.zeros((n, 4))
+    cmd[:, 2:] = np.radians(4.0)                             # the pair commanded alike
+    cur = IDLE + GAIN * 4.0 * np.abs(cmd) + rng.normal(0.0, 0.01, (n, 4))
+    cur[:, 3] = IDLE + GAIN * 4.0 * np.radians(30.0) + rng.normal(0.0, 0.01, n)   # blade at 4 + 26 deg
+    det = CurrentFaultDetector(RATE, stall_a=2.5, load_model=MODEL, partners=(1, 0, 3, 2))
+    states = _run(det, cur, cmd)
+    assert all(s[2] is None for s in states)
+    lost_cmd = cmd.copy()
+    lost_cmd[:, 2:] += np.radians(3.0) * np.sin(np.arange(n) / 20.0)[:, None]      # the pair moves
+    lost = IDLE + GAIN * 4.0 * np.abs(lost_cmd) + rng.normal(0.0, 0.01, (n, 4))    # a sound partner ...
+    lost[:, 2] = IDLE + rng.normal(0.0, 0.01, n)                                    # ... and port's blade lost
+    states = _run(CurrentFaultDetector(RATE, stall_a=2.5, load_model=MODEL, partners=(1, 0, 3, 2),
+                                       blade_long_s=60.0), lost, lost_cmd)
+    assert any(s[2] is not None and s[2].type is FaultType.BLADE_OFF for s in states)
+
+
 def test_a_blade_unloaded_at_one_command_for_long_stays_unresolved():
     """Lost, or stuck where it has no lift: the current cannot tell at one command."""
     n = 150
@@ -307,6 +330,6 @@ def test_a_blade_unloaded_at_one_command_for_long_stays_unresolved():
     # unloaded from the first judged tick (1.5 s) on; 8 s later, unresolved
     assert (first, ev.type, ev.onset_s, ev.resolved) == (95, FaultType.BLADE_OFF, 1.5, False)
     moved = cmd.copy()
-    moved[120:, 3] = np.radians(15.0)                         # moved on, still unloaded: lost
+    moved[120:, 3] = np.radians(20.0)                         # moved on, still unloaded: lost
     later = _run(CurrentFaultDetector(RATE, stall_a=2.5, load_model=MODEL, blade_long_s=8.0), cur, moved)
     assert later[119][3].resolved is False and later[-1][3].resolved is True

@@ -17,17 +17,24 @@ PARTNER_PEAK_MARGIN = 1.5
 """A partner drawing more than this many times the largest healthy current may be stalled
 (jammed): its load says nothing of a blade."""
 
+PARTNER_LOAD_MARGIN = 4.0
+"""A partner carrying more than this many times the load its own command and inflow give it
+(the fitted load model, plus the measurability floor) may be deflected itself: a blade
+compared with it would read unloaded though it is sound."""
+
 JUDGED_SHARE = 0.8
 """A blade is judged over ``JUDGED_SHARE * blade_off_hold_s`` worth of judged ticks (loads
 measurable, no start transient): averaging over them keeps the current sensor's noise out of
 the verdict."""
 
-SPAN_SHARE = 0.3
+SPAN_SHARE = 0.5
 """A lost blade must read unloaded while its command spans this share of its largest angle
 (or ``blade_span_deg`` if more): a blade stuck where it has no lift at command ``c0`` reads a
 tick load below ``r = blade_off_ratio`` times the expected only for commands between
 ``c0 / (1 + r)`` and ``c0 / (1 - r)``, a span of ``2 r / (1 + r)`` (0.26 for r = 0.15) of the
-largest of them."""
+largest of them; about twice that, since the inflow the sensors cannot see and the
+current's noise widen it (a deflected fin held near zero angle of attack by the autopilot's
+compensation read unloaded over 0.4 of its command on the development set)."""
 
 JUDGED_AGE_HOLDS = 4.0
 """The judged ticks of one verdict lie within this many ``blade_off_hold_s`` of each other: in
@@ -77,7 +84,8 @@ class CurrentFaultDetector:
       of ``max_angle_ratio`` and clear of stall (at most ``max_angle_share`` of the fin limit;
       the partner's load is then scaled by their ratio, as a lift load is linear in it); and
       the partner must not be
-      stalled itself (its current within the healthy peak). Without a partner the load model's
+      stalled itself (its current within the healthy peak) nor carry far more than its own
+      angle gives it (:data:`PARTNER_LOAD_MARGIN`: a deflected partner). Without a partner the load model's
       ``c1 V^2 |alpha|`` is used. A tick only counts when the expected load is clearly
       measurable: ``min_expected_sigmas`` times the current sensor's fitted noise. Ticks within ``transient_s`` of a command change larger than ``transient_deg`` are
       skipped (the start spike is there even without a blade, and the servo has not reached
@@ -245,6 +253,8 @@ class CurrentFaultDetector:
                 b = abs(other_cmd)
                 partner_ok = (math.isfinite(other) and t >= self._quiet_from[j] - _EPS_S
                               and other <= PARTNER_PEAK_MARGIN * self._peak[j]
+                              and other - self._idle[j] <= (PARTNER_LOAD_MARGIN * self._gain[j] * v2
+                                                            * abs(partner_blade) + self._floor[j])
                               and b >= self.partner_min_angle_rad
                               and (self._state[j] is None or self._state[j].type is not FaultType.JAM))
                 if partner_ok and quiet:

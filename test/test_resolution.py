@@ -57,14 +57,14 @@ def test_blade_load_evidence_finds_a_small_load_in_noise_and_never_a_lost_blade(
     floor = 3 * sigma
     present = BladeLoadEvidence(RATE)
     ticks = next((k for k in range(600) if present.update('port', 0.5 * predicted + rng.normal(0, sigma),
-                                                          predicted, floor)), None)
+                                                          predicted, floor, sigma)), None)
     assert ticks is not None and ticks >= RATE - 1       # never before min_s of judged ticks
     lost = BladeLoadEvidence(RATE)
-    assert not any(lost.update('port', rng.normal(0, sigma), predicted, floor) for _ in range(3000))
+    assert not any(lost.update('port', rng.normal(0, sigma), predicted, floor, sigma) for _ in range(3000))
     # below the floor a tick says nothing; another fin starts over
     quiet = BladeLoadEvidence(RATE)
-    assert not any(quiet.update('port', 1.0, 0.5 * floor, floor) for _ in range(100))
-    assert present.present and not present.update('starboard', 0.0, predicted, floor)
+    assert not any(quiet.update('port', 1.0, 0.5 * floor, floor, sigma) for _ in range(100))
+    assert present.present and not present.update('starboard', 0.0, predicted, floor, sigma)
 
 
 def test_blade_load_evidence_checks_its_arguments():

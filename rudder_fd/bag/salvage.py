@@ -139,9 +139,7 @@ class SalvagedReader:
             head = fh.read(100)
         if not head.startswith(_SQLITE_MAGIC):
             raise ReaderError('not an SQLite database')
-        page = struct.unpack('>H', head[16:18])[0]
-        page = 65536 if page == 1 else page
-        pages = struct.unpack('>I', head[28:32])[0]
+        page, pages, _ = _sqlite_pages(head)
         self._tmp = Path(tempfile.mkdtemp(prefix='rudder_fd_salvage_'))
         padded = self._tmp / self.file.name
         shutil.copyfile(self.file, padded)
@@ -230,20 +228,26 @@ def sqlite_torn(path: Path) -> str | None:
     that count is valid), or not a whole number of pages.
     """
     try:
-        file, kind = storage_file(Path(path), 'sqlite3')
+        file, _ = storage_file(Path(path), 'sqlite3')
         with file.open('rb') as fh:
             head = fh.read(100)
         size = file.stat().st_size
     except (BagError, OSError):
         return None
-    if kind != 'sqlite3' or len(head) < 100 or not head.startswith(_SQLITE_MAGIC):
+    if len(head) < 100 or not head.startswith(_SQLITE_MAGIC):
         return None
-    page = struct.unpack('>H', head[16:18])[0]
-    page = 65536 if page == 1 else page
-    pages, counter, valid_for = (struct.unpack('>I', head[28:32])[0], struct.unpack('>I', head[24:28])[0],
-                                 struct.unpack('>I', head[92:96])[0])
-    short = size < page * pages if pages and valid_for == counter else size % page != 0
+    page, pages, valid = _sqlite_pages(head)
+    short = size < page * pages if pages and valid else size % page != 0
     return 'damaged sqlite3 database (torn last page)' if short else None
+
+
+def _sqlite_pages(head: bytes) -> tuple[int, int, bool]:
+    """From an SQLite file's 100-byte header: page size (bytes), page count, and whether that
+    count is valid (its version-valid-for number equals the change counter)."""
+    page = struct.unpack('>H', head[16:18])[0]
+    counter, pages = struct.unpack('>II', head[24:32])
+    valid_for = struct.unpack('>I', head[92:96])[0]
+    return (65536 if page == 1 else page), pages, valid_for == counter
 
 
 def is_cut_short(exc: BaseException, storage: str) -> str | None:

@@ -20,7 +20,9 @@ PARTNER_PEAK_MARGIN = 1.5
 PARTNER_LOAD_MARGIN = 4.0
 """A partner carrying more than this many times the load its own command and inflow give it
 (the fitted load model, plus the measurability floor) may be deflected itself: a blade
-compared with it would read unloaded though it is sound."""
+compared with it would read unloaded though it is sound. Chosen on the development set: 2
+refused most sound partners of lost blades (the inflow the sensors cannot see moves a healthy
+fin's load well off the model), 4 kept the remus100 blade-off runs as they were."""
 
 JUDGED_SHARE = 0.8
 """A blade is judged over ``JUDGED_SHARE * blade_off_hold_s`` worth of judged ticks (loads
@@ -163,6 +165,7 @@ class CurrentFaultDetector:
             self._idle = list(load_model.idle_a)
             self._gain = list(load_model.gain)
             self._peak = list(load_model.peak_current_a)
+            self._noise = list(load_model.noise_a)
             self._floor = [max(min_expected_sigmas * s, 1e-3) for s in load_model.noise_a]
         self.reset()
 
@@ -308,13 +311,14 @@ class CurrentFaultDetector:
                     self._state[i] = None
         return tuple(self._state)
 
-    def pair_evidence(self, fin: str) -> tuple[float, float, float] | None:
+    def pair_evidence(self, fin: str) -> tuple[float, float, float, float] | None:
         """This tick's load evidence of ``fin`` from its pair partner: (measured load (A), the
-        partner's load per radian of angle of attack (A/rad), the measurability floor (A)), or
-        None when the partner cannot say (no partner, transient, stalled or unloaded partner)."""
+        partner's load per radian of angle of attack (A/rad), the measurability floor (A), the
+        current sensor's fitted noise (A)), or None when the partner cannot say (no partner,
+        transient, stalled, deflected or unloaded partner)."""
         i = FINS.index(fin)
         pair = self._pair[i]
-        return None if pair is None else (pair[0], pair[1], self._floor[i])
+        return None if pair is None else (pair[0], pair[1], self._floor[i], self._noise[i])
 
     def blade_loaded_since(self, fin: str, t0: float) -> bool:
         """True if a judged tick at or after ``t0`` showed ``fin``'s blade carrying its load

@@ -374,10 +374,10 @@ class Monitor:
         pair = self._current.pair_evidence(found.fin) if self._current is not None else None
         if pair is None or found.offset_deg is None:
             return self._blade.present
-        measured, per_rad, floor = pair
+        measured, per_rad, floor, noise = pair
         i = FINS.index(found.fin)
         predicted = per_rad * abs(tf.commands[i] + tf.flow[i] + math.radians(found.offset_deg))
-        return self._blade.update(found.fin, measured, predicted, floor)
+        return self._blade.update(found.fin, measured, predicted, floor, noise)
 
     def _current_event(self, t: float, tf: Any) -> FaultEvent | None:
         """The most severe current-based finding of this tick (jam > blade off), or None.

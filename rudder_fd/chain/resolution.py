@@ -50,6 +50,8 @@ class ResolutionConfig:
     move_deg : command travel after the decision that lets motion settle the type (deg)
     confirm_s : a hypothesis the offset estimate contradicts this long on end is dropped (s)
     lost_blade_ratio, small_offset_deg : an apparent offset smaller than ``small_offset_deg``
+        (deg; the sailfish210 lost blades of the development set showed 4-10 deg, its 15 deg
+        deflections 11-19 deg)
         may be a lost blade's although it is up to ``lost_blade_ratio`` times larger or smaller
         than the zero-lift offset ``-(command + inflow)``: the offset is scaled by the vehicle
         file's nominal lift slope and the inflow comes from nominal geometry, and a real fin's
@@ -220,8 +222,7 @@ class BladeLoadEvidence:
     implies (so the blade is there: not lost), summed over the judged ticks since the decision.
 
     A tick is judged where the pair partner gives the load per radian and the predicted load
-    ``per_rad * |command + inflow + offset|`` is measurable (at least the current rules' floor,
-    ``3`` sensor sigmas). The blade is present once, over at least ``min_s`` worth of judged
+    ``per_rad * |command + inflow + offset|`` is measurable (at least the current rules' floor). The blade is present once, over at least ``min_s`` worth of judged
     ticks, the measured load sums to ``present_ratio`` of the predicted (a lost blade carries
     none; a deflected blade near zero angle of attack carries little, measurably) and lies
     ``sigmas`` standard errors above zero. Summing, not ticks on end, lets a small load show
@@ -252,9 +253,10 @@ class BladeLoadEvidence:
         self._noise = 0.0
         self.present = False
 
-    def update(self, fin: str, measured_a: float, predicted_a: float, floor_a: float) -> bool:
+    def update(self, fin: str, measured_a: float, predicted_a: float, floor_a: float, noise_a: float) -> bool:
         """One judged tick of ``fin``: measured and predicted load (A), the measurability floor
-        (A, 3 sensor sigmas); ticks below the floor do not count. Returns :attr:`present`."""
+        (A; ticks below it do not count) and the current sensor's noise (A, one sigma, fitted in
+        the model). Returns :attr:`present`."""
         if fin != self._fin:
             self.reset()
             self._fin = fin
@@ -263,8 +265,7 @@ class BladeLoadEvidence:
         self._n += 1
         self._measured += measured_a
         self._predicted += predicted_a
-        sigma = floor_a / 3.0
-        self._noise += sigma * sigma
+        self._noise += noise_a * noise_a
         if (self._n >= self.min_ticks and self._measured >= self.present_ratio * self._predicted
                 and self._measured >= self.sigmas * math.sqrt(self._noise)):
             self.present = True

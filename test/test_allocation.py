@@ -115,3 +115,27 @@ def test_the_predictor_sees_the_commands_without_their_roll_part_where_roll_is_h
     _apply_command_transform(seg, transform, vehicle)
     np.testing.assert_allclose(seg.x, np.array([r.x for r in rows[True]]), rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(seg.kappa, np.array([r.kappa for r in rows[True]]), rtol=1e-12, atol=1e-15)
+
+
+@pytest.mark.parametrize('amplitude_deg, expect', [(25.8, None), (8.0, ('bottom', 1))])
+def test_a_fin_whose_pattern_does_not_explain_the_command_change_is_not_named(amplitude_deg, expect):
+    """Roll free: the rudders' common-mode change is a bottom-fin pattern; where it is too large
+    for the roll residual's offset (a manoeuvre, or a compensation the allocation underrates)
+    no fin is named, not an elevator whose pattern explains none of it."""
+    from rudder_fd.chain.isolation import estimate_offset_deg
+
+    alloc = fit_allocation(_commands(np.linalg.pinv(moment_basis(D))), D, controls_roll=False)
+    iso = Isolator(VEHICLE, alloc, 10.0, IsolationConfig())
+    rng = np.random.default_rng(7)
+    base = np.radians([0.3, 0.3, 5.5, 5.5])
+    for _ in range(120):
+        iso.observe(np.zeros(4), 0.0, 2.0, base + rng.normal(0, 0.002, 4), 0.0)
+    roll_res = 1e-3 * 6.0 / estimate_offset_deg(1e-3, 2.0, 'bottom', VEHICLE)   # the bottom fin's 6 deg offset
+    pattern = alloc.compensation()[:, FINS.index('bottom')]
+    answered = base + np.radians(amplitude_deg) * pattern
+    z = np.array([0.5, 4.0, 0.0, 3.0])
+    found = None
+    for _ in range(40):
+        iso.observe(z, roll_res, 2.0, answered + rng.normal(0, 0.002, 4), roll_res)
+        found = found or iso.isolate()
+    assert (found if found is None else (found.fin, found.sign)) == expect

@@ -267,6 +267,10 @@ COMPENSATION_EXCESS: Final[tuple[float, float]] = (1.5, 2.0)
 error and the command noise)."""
 
 
+EXPLAINED_SHARE: Final[float] = 0.5
+"""A fin is named only if its compensation pattern explains this share of the command change."""
+
+
 class Isolator:
     """Which fin and direction, from the residuals and the autopilot's compensation, tick by tick.
 
@@ -402,12 +406,12 @@ class Isolator:
                 if roll_sign and k != roll_sign:
                     continue
                 amp = self._amplitude(cand, cand_sign)
-                if amp is None or not self._plausible(cand, amp):
+                if amp is None:
                     continue
                 if best is None or amp > best[0]:
                     best = (amp, cand, cand_sign)
-            if best is None:
-                return None
+            if best is None or not self._plausible(best[1], best[0]) or not self._explains(best[1], best[2], best[0]):
+                return None       # the best-matching fin cannot have caused this change: a manoeuvre
             amplitude, fin, sign = best
         offset = self._offset(fin, sign, amplitude)
         if offset is not None and abs(offset) < cfg.min_offset_deg:
@@ -467,6 +471,15 @@ class Isolator:
             return True
         share, extra_deg = COMPENSATION_EXCESS
         return math.degrees(amplitude) <= share * abs(est) + extra_deg
+
+    def _explains(self, fin: str, sign: int, amplitude: float) -> bool:
+        """The fin's compensation pattern at this amplitude accounts for at least
+        ``EXPLAINED_SHARE`` of the command change since the baseline (its squared norm)."""
+        recent = np.mean(np.array(list(self._cmd)[-self._z.maxlen:]), axis=0)
+        change = recent - self._base
+        total = float(change @ change)
+        rest = change - amplitude * sign * self.compensation[:, FINS.index(fin)]
+        return total <= 0 or 1.0 - float(rest @ rest) / total >= EXPLAINED_SHARE
 
     def _steady(self) -> bool:
         """No fin's command spans more than ``steady_deg`` over the decision window."""

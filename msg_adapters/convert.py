@@ -151,6 +151,12 @@ class MissingJointError(AdapterError):
     reason = 'missing_joint'
 
 
+class NonFiniteError(AdapterError):
+    """A value the adapter uses is NaN or infinite."""
+
+    reason = 'nonfinite'
+
+
 class NoOrientationError(AdapterError):
     """A quaternion is zero (or near zero): the message carries no orientation."""
 

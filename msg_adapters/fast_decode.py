@@ -42,6 +42,7 @@ from msg_adapters.convert import (
     TYPESTORE,
     AdapterError,
     NoOrientationError,
+    NonFiniteError,
 )
 from rudder_fd.samples import (
     AhrsSample,
@@ -164,8 +165,14 @@ def _imu_decoder(origin: int, frame: str, reference: Callable[[Any], Sample] | N
                 if kind != _LITTLE_ENDIAN:
                     return None
                 ox, oy, oz, ow, cov0, wx, wy, wz, ax, ay, az = unpack(raw, stop)
-                if reject_no_orientation and cov0 == -1.0:
-                    raise NoOrientationError('Imu orientation_covariance[0] is -1: no orientation estimate (REP-145)')
+                if reject_no_orientation:       # the validating adapter's rules, in its order
+                    used = (ox, oy, oz, ow, wx, wy, wz, ax, ay, az)
+                    if not math.isfinite(sum(used)) and not all(math.isfinite(v) for v in used):
+                        raise NonFiniteError('Imu orientation / angular_velocity / linear_acceleration has '
+                                             f'non-finite value(s) {[v for v in used if not math.isfinite(v)][:4]}')
+                    if cov0 == -1.0:
+                        raise NoOrientationError('Imu orientation_covariance[0] is -1: no orientation estimate '
+                                                 '(REP-145)')
                 q = (ow, ox, oy, oz)
                 try:
                     roll, pitch, yaw = _euler_from_quat(q if ned else _enu_flu_to_ned_frd(q))
@@ -306,8 +313,9 @@ def decoder_for(msgtype: str, kind: str, time_origin_ns: int, fin_joints: tuple[
     reference : the reader of a deserialized message the decoder must agree with (default:
         the :mod:`convert` reader); a layout is learnt only from a message it accepted, so
         :class:`msg_adapters.validate.InputAdapter` passes its own, stricter reader
-    reject_no_orientation : an Imu whose ``orientation_covariance[0]`` is -1 raises
-        NoOrientationError (as the validating adapter does)
+    reject_no_orientation : the validating adapter's Imu rules, in its order: a non-finite
+        orientation, rate or acceleration raises NonFiniteError, then an Imu whose
+        ``orientation_covariance[0]`` is -1 raises NoOrientationError
 
     Returns
     -------

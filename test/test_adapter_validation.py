@@ -564,3 +564,21 @@ def test_reader_errors_carry_their_drop_reason() -> None:
     with pytest.raises(ma.AdapterError, match='is not an order of the fins'):
         ma.array_to_fin_current(array([1, 2, 3, 4]), 0.0, ('top', 'top', 'port', 'starboard'))
     assert ma.fin_permutation(('starboard', 'top', 'port', 'bottom')) == (1, 3, 2, 0)
+
+
+def test_raw_path_counts_a_nan_orientation_as_nonfinite_as_the_message_path() -> None:
+    """A bag's records go through the fast decoder: the same reason and counts as a message."""
+    from rclpy.serialization import serialize_message as raw
+
+    a = adapter('ahrs', ma.IMU)
+    assert a.convert_raw(raw(imu()), RECEIVE) is not None             # learns the layout
+    assert a.convert_raw(raw(imu(ns=ORIGIN + 10**8)), RECEIVE) is not None
+    assert a._fast is not None
+    assert a.convert_raw(raw(imu(ns=ORIGIN + 2 * 10**8, q=(0.0, 0.0, 0.0, math.nan))), RECEIVE) is None
+    assert a.counters.dropped['nonfinite'] == 1 and a.counters.dropped['no_orientation'] == 0, a.counters
+    assert 'non-finite' in a.last_error
+    bad_rate = imu(ns=ORIGIN + 3 * 10**8, rates=(0.0, math.inf, 0.0))
+    bad_rate.orientation_covariance[0] = -1.0
+    assert a.convert_raw(raw(bad_rate), RECEIVE) is None              # the message path's order
+    assert a.counters.dropped['nonfinite'] == 2, a.counters
+    assert_invariant(a)

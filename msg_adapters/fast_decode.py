@@ -65,6 +65,8 @@ _PREFIX_START: Final[int] = 12
 _MAX_LAYOUTS: Final[int] = 8
 """Layouts remembered per decoder (a topic normally has one)."""
 _NS_PER_S: Final[int] = 1_000_000_000
+_HUGE_QUATERNION: Final[float] = 2.0 ** 500
+"""As :mod:`msg_adapters.validate`: a quaternion this large overflows when squared."""
 _TWO_PI: Final[float] = 2.0 * math.pi
 _SEQ_FIELDS: Final[tuple[str, ...]] = ('position', 'velocity', 'effort')
 
@@ -173,11 +175,11 @@ def _imu_decoder(origin: int, frame: str, reference: Callable[[Any], Sample] | N
                     if cov0 == -1.0:
                         raise NoOrientationError('Imu orientation_covariance[0] is -1: no orientation estimate '
                                                  '(REP-145)')
+                    if not abs(ox) + abs(oy) + abs(oz) + abs(ow) < _HUGE_QUATERNION:
+                        return None             # the reference reader scales it down before squaring
                 q = (ow, ox, oy, oz)
-                try:
-                    roll, pitch, yaw = _euler_from_quat(q if ned else _enu_flu_to_ned_frd(q))
-                except ZeroDivisionError:       # zero quaternion: as the reference path
-                    raise AdapterError(f'cannot convert {IMU}: zero orientation quaternion') from None
+                # a zero quaternion raises NoOrientationError there, as on the reference path
+                roll, pitch, yaw = _euler_from_quat(q if ned else _enu_flu_to_ned_frd(q))
                 return AhrsSample((sec * _NS_PER_S + nanosec - origin) / 1e9, roll, pitch, yaw,
                                   wx, sign * wy, sign * wz, ax, sign * ay, sign * az)
         return None

@@ -1,6 +1,7 @@
 """Validated input adapters (msg_adapters.validate) on real rclpy messages."""
 from __future__ import annotations
 
+import dataclasses
 import math
 import random
 
@@ -581,4 +582,8 @@ def test_raw_path_counts_a_nan_orientation_as_nonfinite_as_the_message_path() ->
     bad_rate.orientation_covariance[0] = -1.0
     assert a.convert_raw(raw(bad_rate), RECEIVE) is None              # the message path's order
     assert a.counters.dropped['nonfinite'] == 2, a.counters
+    huge = imu(ns=ORIGIN + 4 * 10**8, q=(0.0, 0.0, 0.0, 1e300))         # finite: scaled, as a message
+    want = adapter('ahrs', ma.IMU).convert(imu(ns=ORIGIN + 4 * 10**8, q=(0.0, 0.0, 0.0, 1e300)), RECEIVE)
+    got = a.convert_raw(raw(huge), RECEIVE)
+    assert want is not None and got == dataclasses.replace(want, t=got.t), a.last_error
     assert_invariant(a)

@@ -268,7 +268,8 @@ error and the command noise)."""
 
 
 EXPLAINED_SHARE: Final[float] = 0.5
-"""A fin is named only if its compensation pattern explains this share of the command change."""
+"""A fin is named only if its compensation pattern explains this share of the command change's
+squared norm (the change and the pattern at most 45 deg apart)."""
 
 
 class Isolator:

@@ -151,12 +151,6 @@ class MissingJointError(AdapterError):
     reason = 'missing_joint'
 
 
-class NonFiniteError(AdapterError):
-    """A value the adapter uses is NaN or infinite."""
-
-    reason = 'nonfinite'
-
-
 class NoOrientationError(AdapterError):
     """A quaternion is zero (or near zero): the message carries no orientation."""
 

@@ -41,9 +41,8 @@ from msg_adapters.convert import (
     TWIST_COV_STAMPED,
     TYPESTORE,
     AdapterError,
-    NoOrientationError,
-    NonFiniteError,
 )
+from msg_adapters.validate import HUGE_QUATERNION, check_imu
 from rudder_fd.samples import (
     AhrsSample,
     DvlSample,
@@ -65,8 +64,6 @@ _PREFIX_START: Final[int] = 12
 _MAX_LAYOUTS: Final[int] = 8
 """Layouts remembered per decoder (a topic normally has one)."""
 _NS_PER_S: Final[int] = 1_000_000_000
-_HUGE_QUATERNION: Final[float] = 2.0 ** 500
-"""As :mod:`msg_adapters.validate`: a quaternion this large overflows when squared."""
 _TWO_PI: Final[float] = 2.0 * math.pi
 _SEQ_FIELDS: Final[tuple[str, ...]] = ('position', 'velocity', 'effort')
 
@@ -167,15 +164,9 @@ def _imu_decoder(origin: int, frame: str, reference: Callable[[Any], Sample] | N
                 if kind != _LITTLE_ENDIAN:
                     return None
                 ox, oy, oz, ow, cov0, wx, wy, wz, ax, ay, az = unpack(raw, stop)
-                if reject_no_orientation:       # the validating adapter's rules, in its order
-                    used = (ox, oy, oz, ow, wx, wy, wz, ax, ay, az)
-                    if not math.isfinite(sum(used)) and not all(math.isfinite(v) for v in used):
-                        raise NonFiniteError('Imu orientation / angular_velocity / linear_acceleration has '
-                                             f'non-finite value(s) {[v for v in used if not math.isfinite(v)][:4]}')
-                    if cov0 == -1.0:
-                        raise NoOrientationError('Imu orientation_covariance[0] is -1: no orientation estimate '
-                                                 '(REP-145)')
-                    if not abs(ox) + abs(oy) + abs(oz) + abs(ow) < _HUGE_QUATERNION:
+                if reject_no_orientation:       # the validating adapter's rules
+                    check_imu((ox, oy, oz, ow, wx, wy, wz, ax, ay, az), cov0)
+                    if not abs(ox) + abs(oy) + abs(oz) + abs(ow) < HUGE_QUATERNION:
                         return None             # the reference reader scales it down before squaring
                 q = (ow, ox, oy, oz)
                 # a zero quaternion raises NoOrientationError there, as on the reference path
@@ -315,9 +306,9 @@ def decoder_for(msgtype: str, kind: str, time_origin_ns: int, fin_joints: tuple[
     reference : the reader of a deserialized message the decoder must agree with (default:
         the :mod:`convert` reader); a layout is learnt only from a message it accepted, so
         :class:`msg_adapters.validate.InputAdapter` passes its own, stricter reader
-    reject_no_orientation : the validating adapter's Imu rules, in its order: a non-finite
-        orientation, rate or acceleration raises NonFiniteError, then an Imu whose
-        ``orientation_covariance[0]`` is -1 raises NoOrientationError
+    reject_no_orientation : apply the validating adapter's Imu rules
+        (:func:`msg_adapters.validate.check_imu`: non-finite values, then REP-145's
+        ``orientation_covariance[0] == -1``)
 
     Returns
     -------

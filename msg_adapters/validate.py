@@ -97,7 +97,7 @@ DROP_REASONS: Final[tuple[str, ...]] = (
 _NS_PER_S: Final[int] = 1_000_000_000
 SHIFT_MEMORY_NS: Final[int] = 10 * _NS_PER_S
 """How long (receive time, ns) one input's jump confirms the same jump of another input."""
-_HUGE_QUATERNION: Final[float] = 2.0 ** 500
+HUGE_QUATERNION: Final[float] = 2.0 ** 500
 """Sum of |quaternion components| above which it is scaled down before squaring (~3e150)."""
 _MAX_ERROR_CHARS: Final[int] = 300
 _isfinite: Final = math.isfinite
@@ -306,6 +306,15 @@ def _check_finite(values: tuple[float, ...], what: str) -> None:
     """Raise a 'nonfinite' drop unless every value is finite (a sum overflow is re-checked)."""
     if not _isfinite(sum(values)) and not all(_isfinite(v) for v in values):
         raise _nonfinite(values, what)
+
+
+def check_imu(values: tuple[float, ...], covariance0: float) -> None:
+    """The validating adapter's Imu rules, in order, for the message and the raw (bag) path:
+    ``values`` (orientation x, y, z, w, rates, accelerations) must be finite ('nonfinite'), then
+    ``orientation_covariance[0] == -1`` is REP-145's "no orientation estimate" ('no_orientation')."""
+    _check_finite(values, 'Imu orientation / angular_velocity / linear_acceleration')
+    if covariance0 == -1.0:
+        raise NoOrientationError('Imu orientation_covariance[0] is -1: no orientation estimate (REP-145)')
 
 
 def _scaled_quaternion(o: Any) -> SimpleNamespace:
@@ -586,11 +595,8 @@ class InputAdapter:
     def _read_imu(self, msg: Any, t: float) -> AhrsSample:
         o, w, a = msg.orientation, msg.angular_velocity, msg.linear_acceleration
         ox, oy, oz, ow = o.x, o.y, o.z, o.w
-        values = (ox, oy, oz, ow, w.x, w.y, w.z, a.x, a.y, a.z)
-        _check_finite(values, 'Imu orientation / angular_velocity / linear_acceleration')
-        if msg.orientation_covariance[0] == -1.0:
-            raise NoOrientationError('Imu orientation_covariance[0] is -1: no orientation estimate (REP-145)')
-        if not abs(ox) + abs(oy) + abs(oz) + abs(ow) < _HUGE_QUATERNION:
+        check_imu((ox, oy, oz, ow, w.x, w.y, w.z, a.x, a.y, a.z), msg.orientation_covariance[0])
+        if not abs(ox) + abs(oy) + abs(oz) + abs(ow) < HUGE_QUATERNION:
             msg = SimpleNamespace(header=msg.header, orientation=_scaled_quaternion(o),
                                   angular_velocity=w, linear_acceleration=a)
         return convert.imu_to_ahrs(msg, frame=self.options.frame, t=t)

@@ -269,7 +269,8 @@ error and the command noise)."""
 
 EXPLAINED_SHARE: Final[float] = 0.5
 """A fin is named only if its compensation pattern explains this share of the command change's
-squared norm (the change and the pattern at most 45 deg apart)."""
+squared norm (the change and the pattern at most 45 deg apart; dimensionless). Half, set before
+measuring and measured on the development set only (remus100 wrong fin or direction 12 -> 7)."""
 
 
 class Isolator:
@@ -451,7 +452,7 @@ class Isolator:
             return 0
         n = self._z.maxlen
         roll_now = float(np.mean(list(self._roll_angle)[-n:]))
-        demand_now = float(np.mean(np.array(list(self._cmd)[-n:]) @ self._roll_row))
+        demand_now = float(np.mean(self._recent() @ self._roll_row))
         mean0, roll_sd, demand_sd = self._base_roll
         floor_roll, floor_demand = math.radians(0.05), math.radians(0.05)      # AHRS / command resolution
         k_angle = (roll_now - mean0) / max(roll_sd, floor_roll)
@@ -476,27 +477,32 @@ class Isolator:
     def _explains(self, fin: str, sign: int, amplitude: float) -> bool:
         """The fin's compensation pattern at this amplitude accounts for at least
         ``EXPLAINED_SHARE`` of the command change since the baseline (its squared norm)."""
-        recent = np.mean(np.array(list(self._cmd)[-self._z.maxlen:]), axis=0)
-        change = recent - self._base
+        change = self._change()
         total = float(change @ change)
         rest = change - amplitude * sign * self.compensation[:, FINS.index(fin)]
         return total <= 0 or 1.0 - float(rest @ rest) / total >= EXPLAINED_SHARE
 
+    def _recent(self) -> np.ndarray:
+        """The commands of the decision window, (n, 4) rad."""
+        return np.array(list(self._cmd)[-self._z.maxlen:])
+
+    def _change(self) -> np.ndarray:
+        """Mean command of the decision window minus the baseline, (4,) rad (a baseline is set)."""
+        return np.mean(self._recent(), axis=0) - self._base
+
     def _steady(self) -> bool:
         """No fin's command spans more than ``steady_deg`` over the decision window."""
-        recent = np.array(list(self._cmd)[-self._z.maxlen:])
-        return bool(np.all(np.ptp(recent, axis=0) <= self._steady_rad))
+        return bool(np.all(np.ptp(self._recent(), axis=0) <= self._steady_rad))
 
     def _amplitude(self, fin: str, sign: int) -> float | None:
         """Offset (rad) whose compensation best matches the command change since the baseline."""
         if self._base is None:
             return None
-        recent = np.mean(np.array(list(self._cmd)[-self._z.maxlen:]), axis=0)
         expected = sign * self.compensation[:, FINS.index(fin)]
         norm = float(expected @ expected)
         if norm <= 0:
             return None
-        return float((recent - self._base) @ expected / norm)
+        return float(self._change() @ expected / norm)
 
     def _persistent(self, rolls: np.ndarray) -> bool:
         """A step-like roll residual: one sign throughout, the later half not fading."""

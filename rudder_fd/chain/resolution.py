@@ -222,10 +222,11 @@ class BladeLoadEvidence:
     implies (so the blade is there: not lost), summed over the judged ticks since the decision.
 
     A tick is judged where the pair partner gives the load per radian and the predicted load
-    ``per_rad * |command + inflow + offset|`` is measurable (at least the current rules' floor). The blade is present once, over at least ``min_s`` worth of judged
-    ticks, the measured load sums to ``present_ratio`` of the predicted (a lost blade carries
-    none; a deflected blade near zero angle of attack carries little, measurably) and lies
-    ``sigmas`` standard errors above zero. Summing, not ticks on end, lets a small load show
+    ``per_rad * |command + inflow + offset|`` is measurable (at least the current rules' floor).
+    The blade is present once, over at least ``min_s`` worth of judged ticks, the measured
+    load sums to ``present_ratio`` of the predicted (a lost blade carries none; a deflected
+    blade near zero angle of attack carries little, measurably) and lies ``sigmas`` standard
+    errors above zero. Summing, not ticks on end, lets a small load show
     through the sensor's noise.
 
     Parameters

@@ -143,8 +143,9 @@ def test_one_rogue_old_stamp_keeps_the_fault_and_a_loop_still_resets(ros, monito
     bag = bags['deflection']
     start_r = len(ros.reports)
     replay = _start_replay(bag, 10.0)
-    ros.spin_until(lambda: any(r.values.get('fin') == 'starboard' for _, r in ros.reports[start_r:]), 60,
-                   'the deflection')
+    # the verdict may first be "type unresolved" (ERROR) for about a second: wait for the resolved one
+    ros.spin_until(lambda: any(r.values.get('fin') == 'starboard' and _state(r) == 'WARN'
+                               for _, r in ros.reports[start_r:]), 60, 'the deflection')
     before = ros.diagnostics[-1][3]          # counters of the whole module (the flood's drops too)
     resets = before['resets']                # the previous bag began at the same stamp: a jump
     rogue = ros.node.create_publisher(Imu, 'ahrs/imu', qos_profile_sensor_data)

@@ -139,3 +139,30 @@ def test_a_fin_whose_pattern_does_not_explain_the_command_change_is_not_named(am
         iso.observe(z, roll_res, 2.0, answered + rng.normal(0, 0.002, 4), roll_res)
         found = found or iso.isolate()
     assert (found if found is None else (found.fin, found.sign)) == expect
+
+
+@pytest.mark.parametrize('fin', FINS)
+def test_a_lost_blade_drives_its_command_to_its_angle_over_one_minus_its_leverage(fin):
+    """An autopilot integrating on all three axes, one fin's lift gone: the others take it over and
+    the dead fin's command runs on with them, to an angle of attack a / (1 - h); the command
+    change then reads as an offset of -a / (1 - h) on that fin (what TypeResolver tests)."""
+    basis = moment_basis(D)
+    alloc = fit_allocation(_commands(np.linalg.pinv(basis), roll=True), D, controls_roll=True)
+    i = FINS.index(fin)
+    h = float(alloc.leverage()[i])
+    assert 0.6 < h < 0.9                               # 3 axes on 4 fins: the diagonal sums to about 3
+    flow = np.radians([1.0, -0.5, 2.0, 1.5])
+    tau = np.array([0.0, 0.03, -0.01])
+    delta0 = alloc.matrix @ tau
+    need = basis @ (delta0 + flow)                     # the moments the autopilot holds
+    works = np.ones(4)
+    works[i] = 0.0
+    for _ in range(4000):
+        tau = tau + 0.3 * (need - basis @ (works * (alloc.matrix @ tau + flow)))
+    delta = alloc.matrix @ tau
+    a = delta0[i] + flow[i]
+    assert delta[i] + flow[i] == pytest.approx(a / (1.0 - h), rel=1e-3)
+    comp = alloc.compensation()[:, i]
+    amplitude = float((delta - delta0) @ comp / (comp @ comp))
+    assert amplitude == pytest.approx(-a / (1.0 - h), rel=1e-3)
+    assert np.allclose(delta - delta0, amplitude * comp, atol=1e-4)   # the very pattern of an offset

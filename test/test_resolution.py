@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from rudder_fd.chain.resolution import BladeLoadEvidence, ResolutionConfig, TypeResolver
+from rudder_fd.chain.resolution import BladeLoadEvidence, ResolutionConfig, TypeResolver, UnloadedLevelEvidence
 from rudder_fd.faults import FaultType
 
 RATE = 10.0
@@ -44,6 +44,53 @@ def test_a_lost_blade_hypothesis_is_dropped_only_when_the_estimate_keeps_contrad
     for k in range(30, 45):
         cands = r.decide(k / RATE, 'port', -1, -14.0, 4.0, 0.0, blade_loaded=False)
     assert cands == (FaultType.DEFLECTION,)
+
+
+def test_where_the_autopilot_holds_roll_a_lost_blade_is_judged_by_the_angle_it_had_before():
+    """The offset is the compensation's size: a lost blade at angle a before reads -a / (1 - h)."""
+    held = TypeResolver(RATE, has_current=True, offset_follows_motion=False, leverage=(0.75,) * 4)
+    both = {FaultType.BLADE_OFF, FaultType.DEFLECTION}
+    # 3.6 deg before, leverage 0.75: a lost blade reads -14.4 deg, as a 15 deg stuck offset would
+    assert set(held.decide(1.0, 'starboard', -1, -14.5, 12.0, -1.0, False, attack_before_deg=3.6)) == both
+    held.release()
+    # before the integrators settle the compensation is smaller: -12.9 for a settled -16.4
+    assert set(held.decide(1.0, 'starboard', -1, -12.9, 11.5, -0.2, False, attack_before_deg=4.1)) == both
+    held.release()
+    # the same offset on a fin that flew at 0.5 deg: a lost blade takes away 2 deg, not 15
+    assert held.decide(1.0, 'starboard', -1, -15.0, 12.0, -1.0, False, attack_before_deg=0.5) == \
+        (FaultType.DEFLECTION,)
+    held.release()
+    # the wrong sign: the compensation adds lift the fin had lost
+    assert held.decide(1.0, 'starboard', 1, 14.5, -12.0, -1.0, False, attack_before_deg=3.6) == \
+        (FaultType.DEFLECTION,)
+    held.release()
+    # the blade seen carrying a load settles it
+    assert held.decide(1.0, 'starboard', -1, -14.5, 12.0, -1.0, False, attack_before_deg=3.6) != (FaultType.DEFLECTION,)
+    assert held.decide(1.1, 'starboard', -1, -14.5, 12.0, -1.0, True, attack_before_deg=3.6) == (FaultType.DEFLECTION,)
+    # no angle before (an alarm right after a restart) or no current sensors: a lost blade stays possible
+    assert set(TypeResolver(RATE, has_current=True, offset_follows_motion=False).decide(
+        1.0, 'port', -1, -15.0, 12.0, 0.0, False)) == both
+    assert FaultType.BLADE_OFF in TypeResolver(RATE, has_current=False, offset_follows_motion=False).decide(
+        1.0, 'port', -1, -15.0, 12.0, 0.0, False, attack_before_deg=0.5)
+    with pytest.raises(ValueError, match='leverage'):
+        TypeResolver(RATE, has_current=True, offset_follows_motion=False, leverage=(1.0,) * 4)
+
+
+def test_unloaded_level_evidence_sees_a_trim_load_and_never_a_lost_blade():
+    rng = np.random.default_rng(11)
+    noise = (0.011,) * 4
+    ev = UnloadedLevelEvidence(RATE, 0.05, noise)          # 2 s window, 4 sigma
+    # a lost blade: the servo draws its idle level, with noise and start-transient spikes
+    for k in range(600):
+        spike = 0.4 if k % 37 == 0 else 0.0
+        assert not ev.update('starboard', 0.05 + rng.normal(0, 0.011) + spike)
+    # a deflected elevator held at its trim angle: 0.12 A, 6 sigma above
+    ev.reset()
+    seen = [ev.update('starboard', 0.12 + rng.normal(0, 0.011)) for _ in range(25)]
+    assert not any(seen[:19]) and seen[19] and ev.present
+    # another fin starts over; a reading missing (NaN) is skipped
+    assert not ev.update('port', float('nan')) and not ev.update('port', 0.2)
+    assert len(ev._values) == 1
 
 
 def test_config_checks_the_lost_blade_ratio():

@@ -87,6 +87,13 @@ class Allocation:
         keep = np.diag([1.0 if a else 0.0 for a in self.active])
         return -self.matrix @ keep @ self.basis
 
+    def leverage(self) -> np.ndarray:
+        """(4,) ``h_i``: the share of a change of fin ``i``'s own command that the autopilot answers
+        on fin ``i`` itself (the diagonal of ``A P D``, in [0, 1) for a sound allocation). Where
+        the autopilot holds its axes, a fin that makes no lift has its command driven to
+        ``1 / (1 - h_i)`` times its angle of attack before (:mod:`rudder_fd.chain.resolution`)."""
+        return np.clip(-np.diag(self.compensation()), 0.0, 0.95)
+
     def compensation_by_axis(self) -> np.ndarray:
         """(3, 4, 4): ``[k][:, i]`` is the part of :meth:`compensation` column ``i`` that answers axis ``k``."""
         out = np.zeros((3, len(FINS), len(FINS)))

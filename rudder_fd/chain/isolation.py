@@ -301,6 +301,7 @@ class Isolator:
         self._speed: deque[float] = deque(maxlen=n)
         self._cmd: deque[np.ndarray] = deque(maxlen=max(n + 1, round(cfg.baseline_span_s * rate_hz)))
         self._roll_angle: deque[float] = deque(maxlen=self._cmd.maxlen)
+        self._flow: deque[np.ndarray] = deque(maxlen=self._cmd.maxlen)
         self._roll_row = allocation.basis[0] / max(float(np.linalg.norm(allocation.basis[0])), 1e-12)
         self._gap = round(cfg.baseline_gap_s * rate_hz)
         self._base_n = max(1, round(cfg.baseline_window_s * rate_hz))
@@ -317,6 +318,7 @@ class Isolator:
         self._roll.clear()
         self._speed.clear()
         self._cmd.clear()
+        self._flow.clear()
         self._roll_angle.clear()
         self.release()
 
@@ -325,17 +327,25 @@ class Isolator:
         self._ticks = 0
         self._choice: tuple[str, int] | None = None
         self._base: np.ndarray | None = None
+        self._base_attack: np.ndarray | None = None
         self._base_roll = (math.nan, math.nan, math.nan)
 
+    @property
+    def attack_before(self) -> np.ndarray | None:
+        """(4,) each fin's angle of attack (rad; command plus inflow) over the pre-alarm window this
+        decision compares with, or None (no baseline yet)."""
+        return None if self._base_attack is None else self._base_attack.copy()
+
     def observe(self, z: np.ndarray, roll_residual: float, speed: float, commands: np.ndarray,
-                roll: float = math.nan) -> None:
+                roll: float = math.nan, flow: np.ndarray | None = None) -> None:
         """One warm tick: normalized residuals (4,), roll residual (rad), speed (m/s), commands (4,) (rad),
-        measured roll angle (rad)."""
+        measured roll angle (rad), inflow angle at each fin (4,) (rad; None: 0)."""
         self._z.append(z)
         self._roll.append(roll_residual)
         self._speed.append(speed)
         self._cmd.append(commands)
         self._roll_angle.append(roll)
+        self._flow.append(np.zeros(len(FINS)) if flow is None else flow)
         if float(np.max(np.abs(commands))) >= self._saturated_rad:
             self._since_saturated = 0
         else:
@@ -425,7 +435,7 @@ class Isolator:
         """Mean command of the latest quasi-steady window ending ``baseline_gap_s`` or more ago, or None.
 
         Also keeps that window's roll angle (mean and spread) and roll-demand spread, the
-        reference of :meth:`_held_roll_sign`.
+        reference of :meth:`_held_roll_sign`, and the fins' angles of attack (:attr:`attack_before`).
         """
         cmds = np.array(self._cmd)
         rolls = np.array(self._roll_angle)
@@ -437,7 +447,9 @@ class Isolator:
                 angles = rolls[end - self._base_n:end]
                 demand = window @ self._roll_row
                 self._base_roll = (float(np.mean(angles)), float(np.std(angles)), float(np.std(demand)))
-                return np.mean(window, axis=0)
+                base = np.mean(window, axis=0)
+                self._base_attack = base + np.mean(np.array(self._flow)[end - self._base_n:end], axis=0)
+                return base
             end -= max(1, self._base_n // 4)
         return None
 

@@ -34,7 +34,7 @@ from rudder_fd.chain.diagnosis import ACTION, LEVEL_OF, SEVERITY, DiagnosisLatch
 from rudder_fd.chain.features import FeatureFrontEnd
 from rudder_fd.chain.isolation import IsolationConfig, Isolator
 from rudder_fd.chain.residuals import Predictor, ResidualEngine
-from rudder_fd.chain.resolution import BladeLoadEvidence, TypeResolver, degrees4
+from rudder_fd.chain.resolution import BladeLoadEvidence, TypeResolver, UnloadedLevelEvidence, degrees4
 from rudder_fd.chain.synchronizer import Frame, Synchronizer
 from rudder_fd.chain.threshold import CHANNELS, ThresholdCalibration
 from rudder_fd.errors import ModelError
@@ -247,15 +247,19 @@ class Monitor:
         self.allocation = model_allocation(meta)
         self.isolator = Isolator(vehicle, self.allocation, cfg.rate_hz, cfg.isolation)
         load = meta.get('current_model')
+        load_model = CurrentLoadModel.from_dict(load) if load else None
         self._current = CurrentFaultDetector(
             cfg.rate_hz, stall_a=vehicle.stall_current_a, fin_max_deg=vehicle.fins.max_deg, jam_hold_s=cfg.jam_hold_s,
             blade_off_hold_s=cfg.blade_off_hold_s,
-            load_model=CurrentLoadModel.from_dict(load) if load else None,
+            load_model=load_model,
             partners=self.allocation.partners()) if cfg.has_current else None
         self.resolver = TypeResolver(cfg.rate_hz, has_current=cfg.has_current,
-                                     offset_follows_motion=not self.allocation.active[0] and vehicle.has_lift)
+                                     offset_follows_motion=not self.allocation.active[0] and vehicle.has_lift,
+                                     leverage=self.allocation.leverage())
         self.latch = DiagnosisLatch(clear_s=cfg.clear_s)
         self._blade = BladeLoadEvidence(cfg.rate_hz)
+        self._unloaded = (UnloadedLevelEvidence(cfg.rate_hz, min(load_model.idle_a), load_model.noise_a)
+                          if self._current is not None and load_model is not None else None)
         nan4 = (math.nan,) * 4
         self.diagnosis = Diagnosis(0.0, Status.WARMUP, None, (), nan4, nan4)
         self.ticks = 0
@@ -280,7 +284,7 @@ class Monitor:
         self.alarm.reset()
         self.isolator.reset()
         self.resolver.reset()
-        self._blade.reset()
+        self._reset_blade_evidence()
 
     def step(self, sample: Sample) -> Diagnosis:
         """Take one sample; run every monitor tick it completes; return the current diagnosis.
@@ -331,7 +335,7 @@ class Monitor:
         if warm:
             centred = residual - self._mean
             z = centred / threshold
-            self.isolator.observe(z, float(centred[I_ROLL]), tf.speed, tf.commands, float(tf.y[1]))
+            self.isolator.observe(z, float(centred[I_ROLL]), tf.speed, tf.commands, float(tf.y[1]), tf.flow)
             self.resolver.observe(degrees4(tf.commands))
             alarm = self.alarm.update(z)
             if any(alarm[i] for i in DEFLECTION_CHANNELS):
@@ -341,7 +345,7 @@ class Monitor:
             else:
                 self.isolator.release()
                 self.resolver.release()
-                self._blade.reset()
+                self._reset_blade_evidence()
         event = current_event
         if event is None or (not event.resolved and deflection is not None and deflection.fin == event.fin):
             event = deflection        # the isolator's verdict on that fin knows more than "unloaded"
@@ -360,22 +364,32 @@ class Monitor:
     def _typed(self, t: float, found: Any, tf: Any) -> FaultEvent:
         """The isolator's verdict with its fault type, or unresolved among the types the evidence allows."""
         i = FINS.index(found.fin)
+        before = self.isolator.attack_before
         cands = self.resolver.decide(t, found.fin, found.sign, found.offset_deg, math.degrees(tf.commands[i]),
-                                     math.degrees(tf.flow[i]), self._blade_carries(found, tf))
+                                     math.degrees(tf.flow[i]), self._blade_carries(found, tf),
+                                     None if before is None else math.degrees(float(before[i])))
         if len(cands) > 1:
             return FaultEvent.unresolved(cands, found.fin, t, found.direction, found.offset_deg)
         if cands[0] is FaultType.DEFLECTION:
             return FaultEvent.make(FaultType.DEFLECTION, found.fin, t, found.direction, found.offset_deg)
         return FaultEvent.make(cands[0], found.fin, t)
 
+    def _reset_blade_evidence(self) -> None:
+        self._blade.reset()
+        if self._unloaded is not None:
+            self._unloaded.reset()
+
     def _blade_carries(self, found: Any, tf: Any) -> bool:
-        """The fin's current shows its blade carrying the load of a deflected blade (so it is
-        there): :class:`~rudder_fd.chain.resolution.BladeLoadEvidence`."""
+        """The fin's current shows its blade there: it draws clearly more than an unloaded servo
+        (:class:`~rudder_fd.chain.resolution.UnloadedLevelEvidence`) or carries the load of a
+        deflected blade (:class:`~rudder_fd.chain.resolution.BladeLoadEvidence`)."""
+        i = FINS.index(found.fin)
+        if self._unloaded is not None and self._unloaded.update(found.fin, float(tf.currents[i])):
+            return True
         pair = self._current.pair_evidence(found.fin) if self._current is not None else None
         if pair is None or found.offset_deg is None:
             return self._blade.present
         measured, per_rad, floor, noise = pair
-        i = FINS.index(found.fin)
         predicted = per_rad * abs(tf.commands[i] + tf.flow[i] + math.radians(found.offset_deg))
         return self._blade.update(found.fin, measured, predicted, floor, noise)
 

@@ -17,16 +17,22 @@ the verdict is *unresolved*: the fin is named, the type is open, and the level a
 are the most severe candidate's (:meth:`~rudder_fd.chain.diagnosis.FaultEvent.unresolved`).
 Evidence that settles it, as it arrives:
 
-* fin currents: a judged tick with the blade clearly loaded rules out a lost blade (the
-  current rules themselves report a jam or a lost blade directly, and a jam draws stall
-  current as soon as its command moves away, so with current sensors a jam is left to them);
+* fin currents: the blade clearly loaded rules out a lost blade, either by the load its
+  pair partner's load per radian predicts (:class:`BladeLoadEvidence`) or by the servo drawing
+  well above an unloaded one's current (:class:`UnloadedLevelEvidence`); the current rules
+  themselves report a jam or a lost blade directly, and a jam draws stall current as soon as
+  its command moves away, so with current sensors a jam is left to them;
 * motion: once the fin's command has moved by :attr:`ResolutionConfig.move_deg` since the
   decision, a deflection keeps its apparent offset while a lost blade's or a jam's follows
   the command; this needs an offset estimate that follows the motion (roll free of the
   autopilot and fin lift known).
 
 A large offset far from the zero-lift one on a fin whose command has not travelled that
-far is a deflection at once (a 15 deg stuck offset in straight flight).
+far is a deflection at once (a 15 deg stuck offset in straight flight). Where the offset is
+the size of the autopilot's compensation (roll held, or fin lift unknown), a lost blade
+reads as an offset of ``-a / (1 - h)``: ``a`` the fin's angle of attack before the alarm,
+``h`` its leverage in the fitted allocation (the autopilot drives the dead fin's command on
+with the others until they carry its lift); an offset far from that is a deflection at once.
 """
 from __future__ import annotations
 
@@ -102,13 +108,19 @@ class TypeResolver:
         blades themselves; their absence of evidence rules those out)
     offset_follows_motion : the isolator's offset estimate follows the blade from tick to tick
         (roll not held by the autopilot and fin lift known), so motion can settle the type
+    leverage : (4,) where the offset estimate is the size of the autopilot's compensation, the
+        share ``h_i`` of a change of fin ``i``'s own command that the autopilot's allocation
+        answers on that fin (:meth:`~rudder_fd.chain.allocation.Allocation.leverage`); None: 0
     """
 
     def __init__(self, rate_hz: float, *, has_current: bool, offset_follows_motion: bool,
-                 config: ResolutionConfig | None = None) -> None:
+                 config: ResolutionConfig | None = None, leverage=None) -> None:
         self.config = cfg = config if config is not None else ResolutionConfig()
         self.has_current = has_current
         self.offset_follows_motion = offset_follows_motion
+        self.leverage = tuple(0.0 for _ in FINS) if leverage is None else tuple(float(h) for h in leverage)
+        if len(self.leverage) != len(FINS) or not all(0.0 <= h < 1.0 for h in self.leverage):
+            raise ValueError(f'TypeResolver: leverage needs {len(FINS)} values in [0, 1), got {leverage}')
         self._commands: deque[tuple[float, ...]] = deque(maxlen=max(2, round(cfg.travel_span_s * rate_hz)))
         self._confirm = max(1, round(cfg.confirm_s * rate_hz))
         self._open: _Open | None = None
@@ -130,12 +142,19 @@ class TypeResolver:
         inflow (deg): the offset is the zero-lift one ``-(command + inflow)`` within the
         tolerance, or (a small offset) of its sign and within
         :attr:`ResolutionConfig.lost_blade_ratio` of it."""
-        zero_lift = -(command_deg + flow_deg)
+        return self._fits_zero_lift(offset_deg, -(command_deg + flow_deg))
+
+    def _fits_zero_lift(self, offset_deg: float, zero_lift: float) -> bool:
         tol = self.tolerance(offset_deg)
         if abs(offset_deg - zero_lift) <= tol:
             return True
         if abs(offset_deg) >= self.config.small_offset_deg:
             return False
+        return self._within_ratio(offset_deg, zero_lift)
+
+    def _within_ratio(self, offset_deg: float, zero_lift: float) -> bool:
+        """Of the zero-lift offset's sign and within :attr:`ResolutionConfig.lost_blade_ratio` of it."""
+        tol = self.tolerance(offset_deg)
         r = self.config.lost_blade_ratio
         return offset_deg * zero_lift > 0 and abs(zero_lift) / r - tol <= abs(offset_deg) <= r * abs(zero_lift) + tol
 
@@ -145,7 +164,7 @@ class TypeResolver:
         return None if self._open is None else self._open.t0
 
     def decide(self, t: float, fin: str, sign: int, offset_deg: float | None, command_deg: float,
-               flow_deg: float, blade_loaded: bool) -> tuple[FaultType, ...]:
+               flow_deg: float, blade_loaded: bool, attack_before_deg: float | None = None) -> tuple[FaultType, ...]:
         """The candidate types of the isolator's verdict this tick (one type: resolved).
 
         Parameters
@@ -154,11 +173,13 @@ class TypeResolver:
         fin, sign, offset_deg : the isolator's verdict and its current offset estimate (deg or None)
         command_deg, flow_deg : the fin's command and inflow angle now (deg)
         blade_loaded : the current rules saw the blade carry its load since the decision
+        attack_before_deg : the fin's angle of attack before the alarm (deg, command plus inflow;
+            the isolator's baseline), or None
         """
         op = self._open
         if op is None or (op.fin, op.sign) != (fin, sign):
             op = self._open = _Open(fin, sign, t, offset_deg, command_deg,
-                                    self._initial(fin, offset_deg, command_deg, flow_deg),
+                                    self._initial(fin, offset_deg, command_deg, flow_deg, attack_before_deg),
                                     None if offset_deg is None else command_deg + offset_deg, {})
         cands = op.candidates
         if len(cands) > 1:
@@ -187,7 +208,8 @@ class TypeResolver:
         if n >= self._confirm and len(op.candidates) > 1:
             op.candidates.discard(kind)
 
-    def _initial(self, fin: str, offset: float | None, command: float, flow: float) -> set[FaultType]:
+    def _initial(self, fin: str, offset: float | None, command: float, flow: float,
+                 attack_before: float | None) -> set[FaultType]:
         cands = {FaultType.DEFLECTION}
         if offset is None:
             # no size to compare with: a lost blade cannot be ruled out by motion
@@ -196,9 +218,18 @@ class TypeResolver:
         tol = self.tolerance(offset)
         if not self.offset_follows_motion:
             # the offset is the size of the autopilot's compensation, which moved this fin's own
-            # command by about as much: "offset + command" then says nothing of the blade. The
-            # fin currents do (the current rules); without them a lost blade stays possible
-            if not self.has_current:
+            # command by about as much: "offset + command" then says nothing of the blade. The lift
+            # the fin made before the alarm does: where the autopilot holds an axis, it makes up a
+            # lost blade's lift by moving every fin, the dead one too, until the others carry it:
+            # the dead fin's command settles at a / (1 - h) for an angle of attack a before and
+            # leverage h, and the compensation looks like an offset of -a / (1 - h). Where that
+            # explains the offset (within the lift ratio at any size: the compensation's size is
+            # a lower bound until the integrators settle), the blade may be gone; the current
+            # rules cannot see a blade near zero angle of attack, so it stays open until the
+            # blade is seen carrying a load. Without current sensors a lost blade stays possible
+            i = FINS.index(fin)
+            if (not self.has_current or attack_before is None
+                    or self._within_ratio(offset, -attack_before / (1.0 - self.leverage[i]))):
                 cands.add(FaultType.BLADE_OFF)
         elif self.fits_lost_blade(offset, command, flow):    # as if the fin made no lift
             cands.add(FaultType.BLADE_OFF)
@@ -270,6 +301,58 @@ class BladeLoadEvidence:
         if (self._n >= self.min_ticks and self._measured >= self.present_ratio * self._predicted
                 and self._measured >= self.sigmas * math.sqrt(self._noise)):
             self.present = True
+        return self.present
+
+
+class UnloadedLevelEvidence:
+    """Whether an isolated fin's servo draws clearly more than an unloaded one: its blade carries
+    a load, so it is there.
+
+    A servo whose blade is gone draws its idle current whatever its command. The load model fits
+    an idle level per fin, but a fin that never flies near zero angle of attack in healthy
+    missions (an elevator holding trim) has its steady load folded into it; the lowest fitted
+    idle of the vehicle's fins is taken as the unloaded level (the fins' servos alike, as on
+    the shipped vehicles). This settles what the load per radian cannot: a deflected fin held
+    at its trim angle by an autopilot that holds every axis carries its trim load, a lost
+    blade none, at the same command pattern.
+
+    Parameters
+    ----------
+    rate_hz : monitor rate (Hz)
+    unloaded_a : the unloaded servo current (A)
+    noise_a : (4,) the current sensor's tick noise per fin, one sigma (A)
+    window_s : the median is taken over this long since the decision (s)
+    sigmas : how far above the unloaded level the median must stand, in tick noise sigmas (the
+        level itself is fitted, so the mean's smaller error is not counted on)
+    """
+
+    def __init__(self, rate_hz: float, unloaded_a: float, noise_a, *, window_s: float = 2.0,
+                 sigmas: float = 4.0) -> None:
+        if not (rate_hz > 0 and window_s > 0 and sigmas > 0 and math.isfinite(unloaded_a)):
+            raise ValueError('UnloadedLevelEvidence: rate_hz, window_s, sigmas must be > 0 and unloaded_a finite')
+        self.ticks = max(1, round(window_s * rate_hz))
+        self.unloaded_a = float(unloaded_a)
+        self.noise_a = tuple(float(v) for v in noise_a)
+        self.sigmas = float(sigmas)
+        self.reset()
+
+    def reset(self) -> None:
+        self._fin: str | None = None
+        self._values: deque[float] = deque(maxlen=self.ticks)
+        self.present = False
+
+    def update(self, fin: str, current_a: float) -> bool:
+        """One tick of ``fin``'s current (A; NaN: no reading). Returns :attr:`present`."""
+        if fin != self._fin:
+            self.reset()
+            self._fin = fin
+        if self.present or not math.isfinite(current_a):
+            return self.present
+        self._values.append(current_a)
+        if len(self._values) == self.ticks:
+            level = sorted(self._values)[self.ticks // 2]
+            noise = max(self.noise_a[FINS.index(fin)], 1e-3)
+            self.present = level >= self.unloaded_a + self.sigmas * noise
         return self.present
 
 

@@ -294,3 +294,28 @@ def test_no_threshold_before_the_window_is_full_after_a_reset():
         assert np.isfinite(thresholds[19]).all()
         engine.reset()
     assert set(fake.rows_seen) == {20}
+
+
+def test_a_new_alarm_on_a_fin_does_not_reopen_its_resolved_fault(trained):
+    """A later alarm's pre-alarm window lies inside the latched fault: the offset it finds fits a
+    lost blade as well, but the deflection the fault's onset settled stays (it flipped unresolved /
+    deflection on every alarm of a zigzag)."""
+    from types import SimpleNamespace
+
+    from rudder_fd.chain.diagnosis import FaultEvent
+    from rudder_fd.chain.isolation import Candidate
+    from rudder_fd.faults import FaultType
+    from rudder_fd.fins import direction_of
+
+    tf = SimpleNamespace(commands=np.radians([0.0, 0.0, 4.0, 4.0]), flow=np.radians([0.0, 0.0, 0.1, 0.1]),
+                         currents=np.full(4, math.nan))
+    found = Candidate('port', -1, -6.8)               # a lost port blade at 4 deg reads about -4 deg
+    fresh = _monitor(trained)
+    assert fresh._typed(130.0, found, tf).type is None                    # alone: unresolved
+    mon = _monitor(trained)
+    mon.latch.update(100.0, FaultEvent.make(FaultType.DEFLECTION, 'port', 100.0, direction_of('port', -1), -6.8))
+    kept = mon._typed(130.0, found, tf)
+    assert kept.type is FaultType.DEFLECTION and kept.direction == direction_of('port', -1)
+    other = _monitor(trained)                         # a deflection the other way is no such evidence
+    other.latch.update(100.0, FaultEvent.make(FaultType.DEFLECTION, 'port', 100.0, direction_of('port', 1), 6.8))
+    assert other._typed(130.0, found, tf).type is None

@@ -365,9 +365,18 @@ class Monitor:
         """The isolator's verdict with its fault type, or unresolved among the types the evidence allows."""
         i = FINS.index(found.fin)
         before = self.isolator.attack_before
+        latched = self.latch.latched
+        same = latched is not None and latched.fin == found.fin
+        if same and not latched.resolved and FaultType.BLADE_OFF in latched.candidates:
+            before = None     # this alarm's baseline lies inside the open fault: no angle "before" it
         cands = self.resolver.decide(t, found.fin, found.sign, found.offset_deg, math.degrees(tf.commands[i]),
                                      math.degrees(tf.flow[i]), self._blade_carries(found, tf),
                                      None if before is None else math.degrees(float(before[i])))
+        if (len(cands) > 1 and same and latched.resolved and latched.type in cands
+                and (latched.type is not FaultType.DEFLECTION or latched.direction == found.direction)):
+            # a new alarm on a fin whose fault is latched and resolved: its baseline lies inside
+            # that fault, so it cannot reopen what the evidence at the fault's onset settled
+            cands = (latched.type,)
         if len(cands) > 1:
             return FaultEvent.unresolved(cands, found.fin, t, found.direction, found.offset_deg)
         if cands[0] is FaultType.DEFLECTION:

@@ -119,7 +119,9 @@ def markdown(r: dict[str, Any]) -> str:
     if history:
         lines += ['## Locked runs', '', 'Each run of the locked test set, dated (it is run to report, never to tune):', '']
         lines += [f'- {h["date"]}: chain code {h["chain_code"]}, simulator code {h["sim_code"]}, variants '
-                  f'{", ".join(h["configs"])}' for h in history]
+                  f'{", ".join(h["configs"])}'
+                  + (f'; locked set: seed {h["locked_seed"]}, families {", ".join(h["locked_families"])}'
+                     if 'locked_seed' in h else '') for h in history]
         lines.append('')
     lines += ['## Training', '']
     for t in r['training']:

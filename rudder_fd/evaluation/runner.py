@@ -24,8 +24,8 @@ from pathlib import Path
 from typing import Any
 
 from rudder_fd.evaluation import scoring
-from rudder_fd.evaluation.suite import (CONFIG_BY_NAME, FAMILIES, FULL_PLANS, QUICK_PLANS, WINDOW_S, Config, Run, fault_runs,
-                                        healthy_runs, scenario_data, train_runs)
+from rudder_fd.evaluation.suite import (CONFIG_BY_NAME, FAMILIES, FULL_PLANS, LOCKED_FAMILIES, LOCKED_SEED, QUICK_PLANS,
+                                        WINDOW_S, Config, Run, fault_runs, healthy_runs, scenario_data, train_runs)
 
 PACKAGE = Path(__file__).resolve().parent.parent
 SIM_SOURCES = ('sim', 'vehicle.py', 'fins.py', 'faults.py', 'samples.py', 'bag/writer.py', 'data',
@@ -340,7 +340,8 @@ def _locked_history(path: Path, results: dict[str, Any], options: Options) -> li
         history = []
     if 'locked' in results['sets'] and not options.quick:
         history.append({'date': results['sets']['locked']['run_date'], 'chain_code': results['chain_code'],
-                        'sim_code': results['sim_code'], 'configs': list(options.configs)})
+                        'sim_code': results['sim_code'], 'configs': list(options.configs),
+                        'locked_seed': LOCKED_SEED, 'locked_families': list(LOCKED_FAMILIES)})
     return history
 
 

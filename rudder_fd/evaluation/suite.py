@@ -28,7 +28,9 @@ from rudder_fd.fins import FINS
 
 TRAIN_SEED: Final[int] = 101
 DEV_SEED: Final[int] = 10_000
-LOCKED_SEED: Final[int] = 50_000
+LOCKED_SEED: Final[int] = 70_000
+"""The second locked set (the first, seed 50000 with families locked_*, was spent by the fix that
+followed its fourth run; docs/evaluation.md)."""
 
 TRAIN_SCENARIOS: Final[tuple[str, ...]] = ('healthy_survey', 'healthy_turns', 'healthy_zigzag',
                                            'healthy_depth_changes', 'healthy_rough', 'healthy_combined', 'healthy_mixed')
@@ -133,8 +135,8 @@ def _locked_waypoints(rng, duration):
     reach = speed * duration * 1.3
     travelled = 0.0
     while travelled < reach:
-        heading += float(rng.uniform(-2.2, 2.2))
-        leg = float(rng.uniform(120, 450))
+        heading += float(rng.uniform(-2.5, 2.5))
+        leg = float(rng.uniform(150, 500))
         north += leg * math.cos(heading)
         east += leg * math.sin(heading)
         travelled += leg
@@ -150,24 +152,24 @@ def _locked_zigzag(rng, duration):
     speed = round(float(rng.uniform(1.5, 2.5)), 2)
     mission = {'kind': 'lawnmower', 'speed_mps': speed, 'depth_m': round(float(rng.uniform(4, 40)), 1),
                'heading_deg': round(float(rng.uniform(0, 360)), 1),
-               'leg_length_m': round(float(rng.uniform(500, 1500))), 'spacing_m': round(float(rng.uniform(50, 150))),
-               'legs': 4,
-               'zigzag': {'amplitude_deg': round(float(rng.uniform(10, 30)), 1),
-                          'period_s': round(float(rng.uniform(40, 120)))}}
+               'leg_length_m': round(float(rng.uniform(400, 1200))), 'spacing_m': round(float(rng.uniform(40, 120))),
+               'legs': 5,
+               'zigzag': {'amplitude_deg': round(float(rng.uniform(12, 35)), 1),
+                          'period_s': round(float(rng.uniform(30, 100)))}}
     return mission, _environment(rng, (0.0, 0.4), (0.0, 2.0))
 
 
 def _locked_rough(rng, duration):
-    return (_schedule(rng, duration, gap=(40, 120), turn=(20, 160), depth=(4, 40), speed=(1.5, 2.5),
-                      p_depth=0.7, p_speed=0.5, first=float(rng.uniform(40, 100))),
+    return (_schedule(rng, duration, gap=(30, 110), turn=(30, 170), depth=(4, 40), speed=(1.5, 2.5),
+                      p_depth=0.6, p_speed=0.6, first=float(rng.uniform(40, 100))),
             _environment(rng, (0.1, 0.4), (1.0, 2.5)))
 
 
 Family = Callable[[np.random.Generator, float], tuple[dict[str, Any], dict[str, Any]]]
 
 DEV_FAMILIES: Final[dict[str, Family]] = {'dev_schedule': _dev_schedule, 'dev_lawnmower': _dev_lawnmower}
-LOCKED_FAMILIES: Final[dict[str, Family]] = {'locked_waypoints': _locked_waypoints, 'locked_zigzag': _locked_zigzag,
-                                             'locked_rough': _locked_rough}
+LOCKED_FAMILIES: Final[dict[str, Family]] = {'locked2_waypoints': _locked_waypoints, 'locked2_zigzag': _locked_zigzag,
+                                             'locked2_rough': _locked_rough}
 FAMILIES: Final[dict[str, Family]] = {**DEV_FAMILIES, **LOCKED_FAMILIES}
 
 

@@ -166,3 +166,20 @@ def test_a_lost_blade_drives_its_command_to_its_angle_over_one_minus_its_leverag
     amplitude = float((delta - delta0) @ comp / (comp @ comp))
     assert amplitude == pytest.approx(-a / (1.0 - h), rel=1e-3)
     assert np.allclose(delta - delta0, amplitude * comp, atol=1e-4)   # the very pattern of an offset
+
+
+def test_the_isolator_keeps_each_fins_angle_of_attack_before_the_alarm():
+    """``attack_before``: command plus inflow over the pre-alarm baseline window, forgotten on release."""
+    basis = moment_basis(D)
+    alloc = fit_allocation(_commands(np.linalg.pinv(basis), roll=True), D, controls_roll=True)
+    iso = Isolator(dataclasses.replace(VEHICLE, controls_roll=True), alloc, 10.0, IsolationConfig())
+    base, flow = np.radians([2.0, 1.0, -1.0, 0.5]), np.radians([0.5, 0.5, 1.2, 1.2])
+    for _ in range(120):
+        iso.observe(np.zeros(4), 0.0, 2.0, base, 0.0, flow)
+    assert iso.attack_before is None                   # no alarm, no decision: no baseline
+    for _ in range(5):                                 # the fault: commands and inflow move at once
+        iso.observe(np.array([3.0, 0.2, 0.0, 0.5]), 0.0, 2.0, base + np.radians(6.0), 0.0, flow * 3)
+        iso.isolate()
+    np.testing.assert_allclose(iso.attack_before, base + flow)
+    iso.release()
+    assert iso.attack_before is None

@@ -313,9 +313,10 @@ def test_a_new_alarm_on_a_fin_does_not_reopen_its_resolved_fault(trained):
     fresh = _monitor(trained)
     assert fresh._typed(130.0, found, tf).type is None                    # alone: unresolved
     mon = _monitor(trained)
-    mon.latch.update(100.0, FaultEvent.make(FaultType.DEFLECTION, 'port', 100.0, direction_of('port', -1), -6.8))
+    mon.latch.update(100.0, FaultEvent.make(FaultType.DEFLECTION, 'port', 100.0, direction_of('port', -1), -9.5))
     kept = mon._typed(130.0, found, tf)
     assert kept.type is FaultType.DEFLECTION and kept.direction == direction_of('port', -1)
+    assert kept.offset_deg_est == -9.5 and kept.t_detect_s == 100.0    # the onset's, not this alarm's
     other = _monitor(trained)                         # a deflection the other way is no such evidence
     other.latch.update(100.0, FaultEvent.make(FaultType.DEFLECTION, 'port', 100.0, direction_of('port', 1), 6.8))
     assert other._typed(130.0, found, tf).type is None

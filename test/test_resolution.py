@@ -53,8 +53,11 @@ def test_where_the_autopilot_holds_roll_a_lost_blade_is_judged_by_the_angle_it_h
     # 3.6 deg before, leverage 0.75: a lost blade reads -14.4 deg, as a 15 deg stuck offset would
     assert set(held.decide(1.0, 'starboard', -1, -14.5, 12.0, -1.0, False, attack_before_deg=3.6)) == both
     held.release()
-    # before the integrators settle the compensation is smaller: -12.9 for a settled -16.4
+    # before the integrators settle the compensation is smaller: -12.9 for a settled -16.4, and a PD
+    # roll loop answers only part of it (-8 for -14.4): -a / (1 - h) is an upper bound
     assert set(held.decide(1.0, 'starboard', -1, -12.9, 11.5, -0.2, False, attack_before_deg=4.1)) == both
+    held.release()
+    assert set(held.decide(1.0, 'starboard', -1, -8.0, 7.0, -0.2, False, attack_before_deg=3.6)) == both
     held.release()
     # the same offset on a fin that flew at 0.5 deg: a lost blade takes away 2 deg, not 15
     assert held.decide(1.0, 'starboard', -1, -15.0, 12.0, -1.0, False, attack_before_deg=0.5) == \

@@ -89,9 +89,10 @@ class Allocation:
 
     def leverage(self) -> np.ndarray:
         """(4,) ``h_i``: the share of a change of fin ``i``'s own command that the autopilot answers
-        on fin ``i`` itself (the diagonal of ``A P D``, in [0, 1) for a sound allocation). Where
-        the autopilot holds its axes, a fin that makes no lift has its command driven to
-        ``1 / (1 - h_i)`` times its angle of attack before (:mod:`rudder_fd.chain.resolution`)."""
+        on fin ``i`` itself (the diagonal of ``A P D``, minus that of :meth:`compensation`; in
+        [0, 1) for a sound allocation). Where the autopilot integrates on every axis it holds, a
+        fin that makes no lift has its angle of attack (command plus inflow) driven to
+        ``1 / (1 - h_i)`` times the one it had before (:mod:`rudder_fd.chain.resolution`)."""
         return np.clip(-np.diag(self.compensation()), 0.0, 0.95)
 
     def compensation_by_axis(self) -> np.ndarray:

@@ -64,6 +64,8 @@ class CurrentLoadModel:
         for name in ('idle_a', 'gain', 'residual_std_a', 'n_samples'):
             if len(getattr(self, name)) != len(FINS):
                 raise ValueError(f'CurrentLoadModel: {name} needs {len(FINS)} values')
+        if any(not math.isfinite(v) for v in self.idle_a):
+            raise ValueError(f'CurrentLoadModel: idle_a must be finite, got {self.idle_a}')
         if any(not (math.isfinite(g) and g >= 0) for g in self.gain):
             raise ValueError(f'CurrentLoadModel: gains must be >= 0 (0: no load test), got {self.gain}')
         if any(not (math.isfinite(s) and s >= 0) for s in self.residual_std_a):

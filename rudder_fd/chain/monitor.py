@@ -376,7 +376,7 @@ class Monitor:
                 and (latched.type is not FaultType.DEFLECTION or latched.direction == found.direction)):
             # a new alarm on a fin whose fault is latched and resolved: its baseline lies inside
             # that fault, so it cannot reopen what the evidence at the fault's onset settled
-            cands = (latched.type,)
+            return latched
         if len(cands) > 1:
             return FaultEvent.unresolved(cands, found.fin, t, found.direction, found.offset_deg)
         if cands[0] is FaultType.DEFLECTION:

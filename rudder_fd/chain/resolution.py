@@ -152,6 +152,11 @@ class TypeResolver:
             return False
         return self._within_ratio(offset_deg, zero_lift)
 
+    def _at_most(self, offset_deg: float, zero_lift: float) -> bool:
+        """Of the zero-lift offset's sign and at most :attr:`ResolutionConfig.lost_blade_ratio` times it."""
+        return (offset_deg * zero_lift > 0
+                and abs(offset_deg) <= self.config.lost_blade_ratio * abs(zero_lift) + self.tolerance(offset_deg))
+
     def _within_ratio(self, offset_deg: float, zero_lift: float) -> bool:
         """Of the zero-lift offset's sign and within :attr:`ResolutionConfig.lost_blade_ratio` of it."""
         tol = self.tolerance(offset_deg)
@@ -219,17 +224,19 @@ class TypeResolver:
         if not self.offset_follows_motion:
             # the offset is the size of the autopilot's compensation, which moved this fin's own
             # command by about as much: "offset + command" then says nothing of the blade. The lift
-            # the fin made before the alarm does: where the autopilot holds an axis, it makes up a
-            # lost blade's lift by moving every fin, the dead one too, until the others carry it:
-            # the dead fin's command settles at a / (1 - h) for an angle of attack a before and
-            # leverage h, and the compensation looks like an offset of -a / (1 - h). Where that
-            # explains the offset (within the lift ratio at any size: the compensation's size is
-            # a lower bound until the integrators settle), the blade may be gone; the current
-            # rules cannot see a blade near zero angle of attack, so it stays open until the
-            # blade is seen carrying a load. Without current sensors a lost blade stays possible
+            # the fin made before the alarm does: where the autopilot integrates on every axis it
+            # holds, it makes up a lost blade's lift by moving every fin, the dead one too, until
+            # the others carry it: the dead fin's angle of attack settles at a / (1 - h) for an
+            # angle a before and leverage h, and the compensation looks like an offset of
+            # -a / (1 - h). That is an upper bound: an axis held without integral action (a PD
+            # roll loop) or by the hull's restoring moment answers less, and the integrators
+            # take time. Where the offset has that sign and is no larger (within the lift ratio),
+            # the blade may be gone; the current rules cannot see a blade near zero angle of
+            # attack, so it stays open until the blade is seen carrying a load. Without current
+            # sensors a lost blade stays possible
             i = FINS.index(fin)
-            if (not self.has_current or attack_before is None
-                    or self._within_ratio(offset, -attack_before / (1.0 - self.leverage[i]))):
+            settled = None if attack_before is None else -attack_before / (1.0 - self.leverage[i])
+            if not self.has_current or settled is None or self._at_most(offset, settled):
                 cands.add(FaultType.BLADE_OFF)
         elif self.fits_lost_blade(offset, command, flow):    # as if the fin made no lift
             cands.add(FaultType.BLADE_OFF)
@@ -314,14 +321,17 @@ class UnloadedLevelEvidence:
     idle of the vehicle's fins is taken as the unloaded level (the fins' servos alike, as on
     the shipped vehicles). This settles what the load per radian cannot: a deflected fin held
     at its trim angle by an autopilot that holds every axis carries its trim load, a lost
-    blade none, at the same command pattern.
+    blade none, at the same command pattern. The test is a sliding median over the last
+    ``window_s`` of the ticks fed since the decision, repeated each tick until it passes
+    (then it stays passed until :meth:`reset`); start transients are not masked, the median
+    keeps their spikes out.
 
     Parameters
     ----------
     rate_hz : monitor rate (Hz)
     unloaded_a : the unloaded servo current (A)
     noise_a : (4,) the current sensor's tick noise per fin, one sigma (A)
-    window_s : the median is taken over this long since the decision (s)
+    window_s : length of the sliding median (s at ``rate_hz``)
     sigmas : how far above the unloaded level the median must stand, in tick noise sigmas (the
         level itself is fitted, so the mean's smaller error is not counted on)
     """

@@ -42,6 +42,11 @@ ACTIVE_FRACTION: Final[float] = 0.05
 """An axis counts as actuated when the RMS of its moment demand is at least this share of the
 largest axis's (the data's verdict, checked against the vehicle file)."""
 
+MAX_LEVERAGE: Final[float] = 0.95
+"""Cap of :meth:`Allocation.leverage` (dimensionless): a lost blade's settled offset is then at
+most 20 times its angle of attack before; a fitted diagonal near 1 (a fin the autopilot answers
+with alone) would make it unbounded."""
+
 
 def moment_basis(moment_directions: np.ndarray) -> np.ndarray:
     """(3, 4) moment direction per unit deflection of each fin, each axis row scaled to unit norm.
@@ -92,8 +97,9 @@ class Allocation:
         on fin ``i`` itself (the diagonal of ``A P D``, minus that of :meth:`compensation`; in
         [0, 1) for a sound allocation). Where the autopilot integrates on every axis it holds, a
         fin that makes no lift has its angle of attack (command plus inflow) driven to
-        ``1 / (1 - h_i)`` times the one it had before (:mod:`rudder_fd.chain.resolution`)."""
-        return np.clip(-np.diag(self.compensation()), 0.0, 0.95)
+        ``1 / (1 - h_i)`` times the one it had before (:mod:`rudder_fd.chain.resolution`).
+        Clipped to [0, :data:`MAX_LEVERAGE`]."""
+        return np.clip(-np.diag(self.compensation()), 0.0, MAX_LEVERAGE)
 
     def compensation_by_axis(self) -> np.ndarray:
         """(3, 4, 4): ``[k][:, i]`` is the part of :meth:`compensation` column ``i`` that answers axis ``k``."""

@@ -142,26 +142,20 @@ class TypeResolver:
         inflow (deg): the offset is the zero-lift one ``-(command + inflow)`` within the
         tolerance, or (a small offset) of its sign and within
         :attr:`ResolutionConfig.lost_blade_ratio` of it."""
-        return self._fits_zero_lift(offset_deg, -(command_deg + flow_deg))
-
-    def _fits_zero_lift(self, offset_deg: float, zero_lift: float) -> bool:
+        zero_lift = -(command_deg + flow_deg)
         tol = self.tolerance(offset_deg)
         if abs(offset_deg - zero_lift) <= tol:
             return True
         if abs(offset_deg) >= self.config.small_offset_deg:
             return False
-        return self._within_ratio(offset_deg, zero_lift)
+        return (self._at_most(offset_deg, zero_lift)
+                and abs(offset_deg) >= abs(zero_lift) / self.config.lost_blade_ratio - tol)
 
     def _at_most(self, offset_deg: float, zero_lift: float) -> bool:
-        """Of the zero-lift offset's sign and at most :attr:`ResolutionConfig.lost_blade_ratio` times it."""
+        """Of the zero-lift offset's sign and at most :attr:`ResolutionConfig.lost_blade_ratio` times it
+        (plus the tolerance)."""
         return (offset_deg * zero_lift > 0
                 and abs(offset_deg) <= self.config.lost_blade_ratio * abs(zero_lift) + self.tolerance(offset_deg))
-
-    def _within_ratio(self, offset_deg: float, zero_lift: float) -> bool:
-        """Of the zero-lift offset's sign and within :attr:`ResolutionConfig.lost_blade_ratio` of it."""
-        tol = self.tolerance(offset_deg)
-        r = self.config.lost_blade_ratio
-        return offset_deg * zero_lift > 0 and abs(zero_lift) / r - tol <= abs(offset_deg) <= r * abs(zero_lift) + tol
 
     @property
     def decided_at(self) -> float | None:
@@ -331,9 +325,12 @@ class UnloadedLevelEvidence:
     rate_hz : monitor rate (Hz)
     unloaded_a : the unloaded servo current (A)
     noise_a : (4,) the current sensor's tick noise per fin, one sigma (A)
-    window_s : length of the sliding median (s at ``rate_hz``)
+    window_s : length of the sliding median (s at ``rate_hz``); 2 s, the isolator's decision
+        window, so the median sees the settled compensation (set before measuring)
     sigmas : how far above the unloaded level the median must stand, in tick noise sigmas (the
-        level itself is fitted, so the mean's smaller error is not counted on)
+        level itself is fitted, so the mean's smaller error is not counted on); 4, as
+        :class:`BladeLoadEvidence` (set before measuring; the development set's deflected
+        elevators stood 5-6 above, its lost blades at or below the level)
     """
 
     def __init__(self, rate_hz: float, unloaded_a: float, noise_a, *, window_s: float = 2.0,

@@ -329,8 +329,8 @@ class UnloadedLevelEvidence:
         window, so the median sees the settled compensation (set before measuring)
     sigmas : how far above the unloaded level the median must stand, in tick noise sigmas (the
         level itself is fitted, so the mean's smaller error is not counted on); 4, as
-        :class:`BladeLoadEvidence` (set before measuring; the development set's deflected
-        elevators stood 5-6 above, its lost blades at or below the level)
+        :class:`BladeLoadEvidence` (set before measuring; on the development set a 15 deg
+        deflected sailfish210_roll elevator stood about 5.7 above, its lost ones at the level)
     """
 
     def __init__(self, rate_hz: float, unloaded_a: float, noise_a, *, window_s: float = 2.0,

@@ -9,7 +9,8 @@
    features) or RLS (raw features, lambda = 1: fitted once and frozen);
 3. the threshold is calibrated on the held-out tail of every segment (the predictor's
    validation data): residuals of all four channels through the monitor's own residual
-   engine, 1.96 sigma (Eq. 13), Lilliefors check (Algorithm 1);
+   engine, 1.96 sigma (Eq. 13), Lilliefors check (Algorithm 1), and how sigma grows with the
+   manoeuvre (:func:`~rudder_fd.chain.threshold.fit_relative`);
 4. the CUSUM alarm levels are set on the same held-out residuals divided by the very
    threshold the monitor will use (model band plus sensor term);
 5. what the chain must not take from any simulator is fitted on all healthy ticks: the
@@ -20,6 +21,7 @@
 """
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import math
 from collections.abc import Callable, Iterable, Sequence
@@ -41,7 +43,7 @@ from rudder_fd.chain.features import FEATURE_NAMES, TARGETS, FeatureFrontEnd
 from rudder_fd.chain.monitor import CHANNELS, MonitorConfig
 from rudder_fd.chain.residuals import ResidualEngine
 from rudder_fd.chain.synchronizer import INPUTS, Synchronizer
-from rudder_fd.chain.threshold import ThresholdCalibration, calibrate
+from rudder_fd.chain.threshold import ThresholdCalibration, calibrate, fit_relative
 from rudder_fd.errors import BagError, RudderFdError
 from rudder_fd.samples import Sample
 from rudder_fd.vehicle import DetectionVehicle
@@ -145,22 +147,45 @@ class TrainSummary:
 
 
 def _residuals(model: Any, calibration: ThresholdCalibration | None, segments: Sequence[Segment],
-               rate_hz: float, window: int, kappa_out: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Per segment, (N_i, 4) residuals and thresholds of the monitor's residual engine (after its warm-up)."""
+               rate_hz: float, window: int, kappa_out: np.ndarray) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """Per segment, (N_i, 4) residuals, thresholds and activities of the monitor's residual engine
+    (after its warm-up)."""
     out = []
     period = MonitorConfig().sensitivity_period_s if calibration is not None else 1e9
     for seg in segments:
         engine = ResidualEngine(model, calibration, rate_hz, window, MonitorConfig().yaw_rate_window_s, period,
                                 kappa_out)
-        res, thr = [], []
+        res, thr, act = [], [], []
         for i in range(len(seg)):
             _, _, r, th = engine.push(_TickView(seg, i))
             if engine.ready:
                 res.append(r)
                 thr.append(th)
+                act.append(engine.activity)
         if res:
-            out.append((np.array(res), np.array(thr)))
+            out.append((np.array(res), np.array(thr), np.array(act)))
     return out
+
+
+def calibrate_thresholds(model: Any, segments: Sequence[Segment], rate_hz: float, window: int,
+                         kappa_out: np.ndarray) -> tuple[ThresholdCalibration, dict[str, Any], np.ndarray]:
+    """Threshold calibration, CUSUM levels and the first-pass residuals of held-out segments.
+
+    First pass without a threshold: the residuals give mean, sigma (Eq. 13), the Lilliefors
+    verdict and the growth of sigma with activity (:func:`~rudder_fd.chain.threshold.fit_relative`).
+    Second pass with that threshold, exactly as the monitor runs: the CUSUM levels.
+    """
+    first = _residuals(model, None, segments, rate_hz, window, kappa_out)
+    res = np.concatenate([r for r, _, _ in first]) if first else np.zeros((0, 4))
+    if res.shape[0] < 100:
+        raise RudderFdError(f'only {res.shape[0]} held-out ticks to calibrate the threshold; '
+                            'give longer healthy bags')
+    calib = calibrate(res)
+    activity = np.concatenate([a for _, _, a in first])
+    calib = dataclasses.replace(calib, relative=fit_relative(res - np.asarray(calib.mean), activity))
+    second = _residuals(model, calib, segments, rate_hz, window, kappa_out)
+    cusum = calibrate_cusum([(r - np.asarray(calib.mean)) / th for r, th, _ in second])
+    return calib, cusum, res
 
 
 CUSUM_MARGIN = 1.5
@@ -259,15 +284,8 @@ def train_model(bags: Sequence[Path], out: Path, vehicle: DetectionVehicle, *, m
     save_model(out, trained, meta)
     model = load_model(out)
     front = FeatureFrontEnd(rate_hz, vehicle.sensors, denoise=method.denoise)
-    first = _residuals(model, None, calib_segments, rate_hz, window, front.kappa_out)
-    res = np.concatenate([r for r, _ in first]) if first else np.zeros((0, 4))
-    if res.shape[0] < 100:
-        raise RudderFdError(f'only {res.shape[0]} held-out ticks to calibrate the threshold; '
-                            'give longer healthy bags')
-    calib: ThresholdCalibration = calibrate(res)
-    second = _residuals(model, calib, calib_segments, rate_hz, window, front.kappa_out)
+    calib, meta['cusum'], res = calibrate_thresholds(model, calib_segments, rate_hz, window, front.kappa_out)
     meta['threshold'] = calib.to_dict()
-    meta['cusum'] = calibrate_cusum([(r - np.asarray(calib.mean)) / th for r, th in second])
     meta['allocation'] = allocation.to_dict()
     all_currents = np.concatenate([s.currents for s in segments])
     if 'current' in inputs and np.isfinite(all_currents).any():

@@ -248,6 +248,18 @@ def test_cusum_levels_are_calibrated_on_the_threshold_the_monitor_uses(trained, 
     assert np.all(np.abs(np.array(z)) <= np.abs(np.array(z) * np.array(th) / band) + 1e-12)
 
 
+def test_training_fits_how_the_yaw_band_grows_with_the_manoeuvre(trained):
+    """The model stores s1 per channel: yaw channels fitted (>= 0), pitch and roll none."""
+    from rudder_fd.analysis import load_monitor_model
+    from rudder_fd.chain.threshold import ThresholdCalibration
+
+    model, _ = load_monitor_model(trained / 'model.pt')
+    calib = ThresholdCalibration.from_dict(model.metadata['threshold'])
+    assert calib.relative[:2] == (0.0, 0.0)
+    assert all(np.isfinite(calib.relative)) and min(calib.relative) >= 0.0
+    assert max(calib.relative[2:]) > 0.0       # the healthy missions turn: the yaw residual grows with it
+
+
 def test_a_model_without_cusum_calibration_is_refused_not_guessed(trained):
     from rudder_fd.analysis import load_monitor_model
     from rudder_fd.chain.monitor import Monitor, MonitorConfig

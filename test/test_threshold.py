@@ -8,7 +8,7 @@ import pytest
 from scipy import stats
 
 from rudder_fd.errors import ModelError
-from rudder_fd.chain.threshold import (CHANNELS, ThresholdCalibration, adaptive_threshold, calibrate,
+from rudder_fd.chain.threshold import (CHANNELS, ThresholdCalibration, adaptive_threshold, calibrate, fit_relative,
                                  lilliefors, sensor_accuracy_term)
 
 
@@ -112,3 +112,73 @@ def test_adaptive_threshold_is_eq16():
     np.testing.assert_allclose(adaptive_threshold(cal, term), 1.96 * np.array([0.01, 0.02, 0.5, 0.03]) + term)
     with pytest.raises(ValueError, match='4 channels'):
         adaptive_threshold(cal, np.zeros(3))
+
+
+# -- the model-error term that grows with the manoeuvre ------------------------------------------
+
+def test_fit_relative_recovers_how_sigma_grows_with_activity():
+    """sigma(t) = s0 + s1 a(t): the fit finds s1 from |e| of normal residuals, and 0 where there is no growth."""
+    rng = np.random.default_rng(5)
+    n = 40_000
+    a = rng.uniform(0.0, 0.6, n)
+    activity = np.column_stack([np.zeros(n), np.zeros(n), a, a])
+    e = np.column_stack([rng.normal(0, 0.01, n), rng.normal(0, 0.02, n),
+                         rng.normal(0, 1.0, n) * (0.02 + 0.3 * a),      # grows: s1 = 0.3
+                         rng.normal(0, 0.01, n)])                          # does not grow
+    rel = fit_relative(e, activity)
+    assert rel[0] == 0.0 and rel[1] == 0.0            # no activity on the channel: no term
+    assert rel[2] == pytest.approx(0.3, rel=0.03)
+    assert rel[3] == pytest.approx(0.0, abs=0.002)
+    with pytest.raises(ValueError, match='same'):
+        fit_relative(e, activity[:, :3])
+
+
+def test_calibration_keeps_its_relative_term_and_reads_older_files_as_none():
+    cal = calibrate(_residuals())
+    assert cal.relative == (0.0,) * 4
+    grown = ThresholdCalibration(**{**cal.__dict__, 'relative': (0.0, 0.0, 0.3, 0.12)})
+    assert ThresholdCalibration.from_dict(json.loads(json.dumps(grown.to_dict()))) == grown
+    older = grown.to_dict()
+    del older['relative']                               # a model calibrated before the term existed
+    assert ThresholdCalibration.from_dict(older).relative == (0.0,) * 4
+    with pytest.raises(ValueError, match='relative must be finite and >= 0'):
+        ThresholdCalibration(**{**cal.__dict__, 'relative': (0.0, 0.0, -0.1, 0.0)})
+    with pytest.raises(ValueError, match='relative has 3 values'):
+        ThresholdCalibration(**{**cal.__dict__, 'relative': (0.0, 0.0, 0.1)})
+
+
+def test_the_engine_widens_the_yaw_band_by_z_s1_times_the_predicted_acceleration():
+    """Yaw acceleration: + z s1 |predicted|; yaw rate (Eq. 21's 2 s sum): + z s1 sum |predicted| dt."""
+    from rudder_fd.chain.residuals import ResidualEngine
+
+    class Fake:
+        metadata: dict = {}
+
+        def __init__(self):
+            self.acc = 0.0
+
+        def predict_window(self, x):
+            return np.array([0.0, 0.0, self.acc])
+
+        def sensitivity(self, x):
+            return np.zeros((3, 27))
+
+    cal = ThresholdCalibration(CHANNELS, (0.0,) * 4, (0.01, 0.02, 0.05, 0.03), 1.96, (0.5,) * 4, (True,) * 4,
+                               100, relative=(0.0, 0.0, 0.3, 0.1))
+    fake = Fake()
+    engine = ResidualEngine(fake, cal, 10.0, 20, 2.0, 5.0, np.zeros(4))
+    tick = type('T', (), {'x': np.zeros(27), 'kappa': np.zeros(27), 'y': np.zeros(3), 'r': 0.0})()
+    base = 1.96 * np.array(cal.sigma)
+    for _ in range(30):                                 # straight flight: the paper's band
+        *_, th = engine.push(tick)
+    np.testing.assert_allclose(th, base)
+    fake.acc = -0.4                                     # a hard turn: 1 s of -0.4 rad/s^2 predicted
+    for _ in range(10):
+        *_, th = engine.push(tick)
+    np.testing.assert_allclose(th, base + 1.96 * np.array([0.0, 0.0, 0.3 * 0.4, 0.1 * 0.4 * 1.0]))
+    for _ in range(20):                                 # 2 s later it has left the yaw-rate window
+        fake.acc = 0.0
+        *_, th = engine.push(tick)
+    np.testing.assert_allclose(th, base, atol=1e-12)
+    bare = ResidualEngine(fake, calibrate(_residuals()), 10.0, 20, 2.0, 5.0, np.zeros(4))
+    assert bare._relative is None                       # no fitted term: the constant band, no extra work

@@ -6,7 +6,9 @@ paper's Eq. 21 over a sliding window anchored on the measured rate ``T`` seconds
 ``r_pred(t) = r(t - T) + sum r_dot_pred dt``, so its residual is the yaw-acceleration residual
 integrated over the window.
 
-The threshold is Eq. 16, ``1.96 sigma + sensor term``: the sensor term (Eq. 14-15 plus the
+The threshold is Eq. 16, ``1.96 sigma + sensor term``, plus, where training fitted one, a
+model-error term that grows with the manoeuvre (``1.96 s1 a(t)``, :func:`~rudder_fd.chain.threshold.fit_relative`,
+``a`` the :attr:`ResidualEngine.activity`): the sensor term (Eq. 14-15 plus the
 measured outputs' own accuracy) needs the predictor's Jacobian, computed by autograd once the
 window is full and then every ``sensitivity_period_s``; before the window is full there is
 no threshold (inf), so no tick before that can alarm.
@@ -56,6 +58,8 @@ class ResidualEngine:
         self._n_yaw = max(1, round(yaw_rate_window_s * rate_hz))
         self._sens_every = max(1, round(sensitivity_period_s * rate_hz))
         self._kappa_out = np.asarray(kappa_out, dtype=float)
+        rel = None if calibration is None else calibration.z * np.asarray(calibration.relative, dtype=float)
+        self._relative = rel if rel is not None and np.any(rel > 0) else None
         self._x = np.zeros((window, len(FEATURE_NAMES)))
         self.reset()
 
@@ -63,6 +67,10 @@ class ResidualEngine:
         """Forget the windows; no threshold until the predictor window is full again."""
         self._filled = 0
         self._yaw_res: deque[float] = deque(maxlen=self._n_yaw)
+        self._yaw_pred: deque[float] = deque(maxlen=self._n_yaw)
+        self.activity = np.zeros(4)
+        """The last tick's activity per channel: 0 for pitch and roll, ``|predicted yaw
+        acceleration|`` (rad/s^2) and its integral over the yaw-rate window (rad/s)."""
         self._sens_countdown = 0
         self._threshold = np.full(4, np.inf)
 
@@ -81,7 +89,9 @@ class ResidualEngine:
         pred3 = self.model.predict_window(xw)
         res3 = tf.y - pred3
         self._yaw_res.append(float(res3[2]))
+        self._yaw_pred.append(abs(float(pred3[2])))
         yaw_rate_res = self.dt * sum(self._yaw_res)
+        self.activity = np.array([0.0, 0.0, abs(float(pred3[2])), self.dt * sum(self._yaw_pred)])
         measured = np.array([tf.y[0], tf.y[1], tf.y[2], tf.r])
         predicted = np.array([pred3[0], pred3[1], pred3[2], tf.r - yaw_rate_res])
         residual = measured - predicted
@@ -91,6 +101,8 @@ class ResidualEngine:
                 self._threshold = adaptive_threshold(self.calibration, self.sensor_term(xw, tf.kappa))
                 self._sens_countdown = self._sens_every
             self._sens_countdown -= 1
+            if self._relative is not None:
+                return measured, predicted, residual, self._threshold + self._relative * self.activity
         return measured, predicted, residual, self._threshold
 
     def sensor_term(self, xw: np.ndarray, kappa: np.ndarray) -> np.ndarray:

@@ -8,7 +8,13 @@ The threshold of a residual channel has two parts:
   through the predictor, ``sum_i |dy/dx_i kappa_i|`` (Eq. 14-15), to which we add the accuracy
   of the measured output itself (see :func:`sensor_accuracy_term`).
 
-``lambda_max = z sigma + sensor term`` (Eq. 16). Algorithm 1 checks with a Lilliefors test
+``lambda_max = z sigma + sensor term`` (Eq. 16). Beyond the paper, a third part where training
+fits one: ``z s1 a(t)``, the predictor's error growing with the manoeuvre (:func:`fit_relative`).
+A small LSTM misses a share of a hard turn's yaw acceleration (on the healthy missions about
+a fifth) and nothing of a straight leg's, so a band fitted on the whole of the healthy data
+is too wide on the legs and too narrow in the turns. Development data, roll-held REMUS 100 in
+rough zigzags: 107 false diagnoses in 4 h without the term, none with it; the development
+set's detections were unchanged within a run or two per vehicle. Algorithm 1 checks with a Lilliefors test
 that the healthy residuals are close to normal, which is what makes ``1.96 sigma`` a 95 % band;
 the verdict is stored with the calibration so a user can see when it does not hold.
 
@@ -110,6 +116,8 @@ class ThresholdCalibration:
     lilliefors_p : (C,) p-value of the Lilliefors test per channel
     normal : (C,) Algorithm 1's verdict per channel: ``h = 0 and p > 0.05``
     n_samples : number of residual rows the statistics were computed from
+    relative : (C,) growth of the residual's sigma with the channel's activity (see
+        :func:`fit_relative`); zeros: the paper's constant band
     """
 
     channels: tuple[str, ...]
@@ -119,10 +127,15 @@ class ThresholdCalibration:
     lilliefors_p: tuple[float, ...]
     normal: tuple[bool, ...]
     n_samples: int
+    relative: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
         n = len(self.channels)
-        for name in ('mean', 'sigma', 'lilliefors_p', 'normal'):
+        if not self.relative:
+            object.__setattr__(self, 'relative', (0.0,) * n)
+        if any(not (math.isfinite(v) and v >= 0) for v in self.relative):
+            raise ValueError(f'ThresholdCalibration: relative must be finite and >= 0, got {self.relative}')
+        for name in ('mean', 'sigma', 'lilliefors_p', 'normal', 'relative'):
             if len(getattr(self, name)) != n:
                 raise ValueError(f'ThresholdCalibration: {name} has {len(getattr(self, name))} '
                                  f'values for {n} channels')
@@ -146,6 +159,7 @@ class ThresholdCalibration:
             'lilliefors_p': [float(v) for v in self.lilliefors_p],
             'normal': [bool(v) for v in self.normal],
             'n_samples': int(self.n_samples),
+            'relative': [float(v) for v in self.relative],
         }
 
     @classmethod
@@ -164,7 +178,8 @@ class ThresholdCalibration:
                        z=float(data['z']),
                        lilliefors_p=tuple(float(v) for v in data['lilliefors_p']),
                        normal=tuple(bool(v) for v in data['normal']),
-                       n_samples=int(data['n_samples']))
+                       n_samples=int(data['n_samples']),
+                       relative=tuple(float(v) for v in data.get('relative', ())))
         except KeyError as exc:
             raise ModelError(f'threshold calibration: missing key {exc.args[0]!r}') from None
         except (TypeError, ValueError) as exc:
@@ -252,6 +267,35 @@ def sensor_accuracy_term(sensitivity: np.ndarray, kappa: np.ndarray,
     if np.any(k < 0) or np.any(k_out < 0):
         raise ValueError('sensor_accuracy_term: accuracies kappa and kappa_out must be >= 0')
     return np.abs(s * k[..., None, :]).sum(axis=-1) + k_out
+
+
+def fit_relative(residuals: np.ndarray, activity: np.ndarray) -> tuple[float, ...]:
+    """Per channel, how the healthy residual's sigma grows with the channel's activity.
+
+    A predictor errs in proportion to what it predicts: it misses a share of a hard
+    manoeuvre's acceleration, nothing of a straight leg's. Model ``sigma(t) = s0 + s1 a(t)``,
+    ``a`` the channel's activity (:meth:`~rudder_fd.chain.residuals.ResidualEngine.activity`),
+    fitted by least squares on ``|e| sqrt(pi / 2)`` (for a normal ``e``, ``E|e| = sigma
+    sqrt(2 / pi)``). Returns ``s1`` per channel, 0 where the channel has no activity or the
+    fit does not grow.
+
+    residuals : (N, C) healthy residuals minus their mean
+    activity : (N, C) the activity of each tick and channel (>= 0)
+    """
+    r = np.abs(np.asarray(residuals, dtype=float)) * math.sqrt(math.pi / 2.0)
+    a = np.asarray(activity, dtype=float)
+    if r.shape != a.shape or r.ndim != 2:
+        raise ValueError(f'fit_relative: residuals {r.shape} and activity {a.shape} must be the same (N, C)')
+    out = []
+    for c in range(r.shape[1]):
+        ac = a[:, c]
+        if r.shape[0] < 5 or not np.any(ac > 0):
+            out.append(0.0)
+            continue
+        design = np.stack([np.ones_like(ac), ac], axis=1)
+        (_, slope), *_ = np.linalg.lstsq(design, r[:, c], rcond=None)
+        out.append(float(max(0.0, slope)))
+    return tuple(out)
 
 
 def adaptive_threshold(calib: ThresholdCalibration, sensor_term: np.ndarray) -> np.ndarray:

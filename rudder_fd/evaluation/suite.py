@@ -127,6 +127,17 @@ def _dev_lawnmower(rng, duration):
     return mission, _environment(rng, (0.0, 0.3), (0.0, 1.5))
 
 
+def _dev_zigzag(rng, duration):
+    speed = round(float(rng.uniform(1.6, 2.4)), 2)
+    mission = {'kind': 'lawnmower', 'speed_mps': speed, 'depth_m': round(float(rng.uniform(5, 30)), 1),
+               'heading_deg': round(float(rng.uniform(0, 360)), 1),
+               'leg_length_m': round(float(rng.uniform(600, 1400))), 'spacing_m': round(float(rng.uniform(60, 140))),
+               'legs': 4,
+               'zigzag': {'amplitude_deg': round(float(rng.uniform(15, 30)), 1),
+                          'period_s': round(float(rng.uniform(40, 90)))}}
+    return mission, _environment(rng, (0.1, 0.4), (1.0, 2.2))
+
+
 def _locked_waypoints(rng, duration):
     speed = round(float(rng.uniform(1.5, 2.5)), 2)
     north = east = 0.0
@@ -167,7 +178,9 @@ def _locked_rough(rng, duration):
 
 Family = Callable[[np.random.Generator, float], tuple[dict[str, Any], dict[str, Any]]]
 
-DEV_FAMILIES: Final[dict[str, Family]] = {'dev_schedule': _dev_schedule, 'dev_lawnmower': _dev_lawnmower}
+DEV_FAMILIES: Final[dict[str, Family]] = {'dev_schedule': _dev_schedule, 'dev_lawnmower': _dev_lawnmower,
+                                          'dev_zigzag': _dev_zigzag}
+"""dev_zigzag (rough-water zigzags) since the fourth locked run: its false alarms had no counterpart here."""
 LOCKED_FAMILIES: Final[dict[str, Family]] = {'locked2_waypoints': _locked_waypoints, 'locked2_zigzag': _locked_zigzag,
                                              'locked2_rough': _locked_rough}
 FAMILIES: Final[dict[str, Family]] = {**DEV_FAMILIES, **LOCKED_FAMILIES}
@@ -205,7 +218,7 @@ class SetPlan:
 
 
 FULL_PLANS: Final[dict[str, SetPlan]] = {
-    'dev': SetPlan(((15.0, 3), (10.0, 2), (5.0, 2)), 2, 3, 3, 4, 1800.0),
+    'dev': SetPlan(((15.0, 3), (10.0, 2), (5.0, 2)), 2, 3, 3, 10, 3600.0),
     'locked': SetPlan(((15.0, 8), (10.0, 4), (5.0, 4)), 4, 6, 6, 10, 3600.0),
 }
 QUICK_PLANS: Final[dict[str, SetPlan]] = {

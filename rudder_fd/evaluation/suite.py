@@ -127,15 +127,23 @@ def _dev_lawnmower(rng, duration):
     return mission, _environment(rng, (0.0, 0.3), (0.0, 1.5))
 
 
+def _zigzag(rng: np.random.Generator, *, speed: tuple[float, float], depth: tuple[float, float],
+            leg: tuple[float, float], spacing: tuple[float, float], legs: int, amplitude: tuple[float, float],
+            period: tuple[float, float]) -> dict[str, Any]:
+    """A lawnmower of ``legs`` legs with a heading zigzag on top, drawn from the ranges given."""
+    s = round(float(rng.uniform(*speed)), 2)
+    return {'kind': 'lawnmower', 'speed_mps': s, 'depth_m': round(float(rng.uniform(*depth)), 1),
+            'heading_deg': round(float(rng.uniform(0, 360)), 1),
+            'leg_length_m': round(float(rng.uniform(*leg))), 'spacing_m': round(float(rng.uniform(*spacing))),
+            'legs': legs,
+            'zigzag': {'amplitude_deg': round(float(rng.uniform(*amplitude)), 1),
+                       'period_s': round(float(rng.uniform(*period)))}}
+
+
 def _dev_zigzag(rng, duration):
-    speed = round(float(rng.uniform(1.6, 2.4)), 2)
-    mission = {'kind': 'lawnmower', 'speed_mps': speed, 'depth_m': round(float(rng.uniform(5, 30)), 1),
-               'heading_deg': round(float(rng.uniform(0, 360)), 1),
-               'leg_length_m': round(float(rng.uniform(600, 1400))), 'spacing_m': round(float(rng.uniform(60, 140))),
-               'legs': 4,
-               'zigzag': {'amplitude_deg': round(float(rng.uniform(15, 30)), 1),
-                          'period_s': round(float(rng.uniform(40, 90)))}}
-    return mission, _environment(rng, (0.1, 0.4), (1.0, 2.2))
+    return (_zigzag(rng, speed=(1.6, 2.4), depth=(5, 30), leg=(600, 1400), spacing=(60, 140), legs=4,
+                    amplitude=(15, 30), period=(40, 90)),
+            _environment(rng, (0.1, 0.4), (1.0, 2.2)))
 
 
 def _locked_waypoints(rng, duration):
@@ -160,14 +168,9 @@ def _locked_waypoints(rng, duration):
 
 
 def _locked_zigzag(rng, duration):
-    speed = round(float(rng.uniform(1.5, 2.5)), 2)
-    mission = {'kind': 'lawnmower', 'speed_mps': speed, 'depth_m': round(float(rng.uniform(4, 40)), 1),
-               'heading_deg': round(float(rng.uniform(0, 360)), 1),
-               'leg_length_m': round(float(rng.uniform(400, 1200))), 'spacing_m': round(float(rng.uniform(40, 120))),
-               'legs': 5,
-               'zigzag': {'amplitude_deg': round(float(rng.uniform(12, 35)), 1),
-                          'period_s': round(float(rng.uniform(30, 100)))}}
-    return mission, _environment(rng, (0.0, 0.4), (0.0, 2.0))
+    return (_zigzag(rng, speed=(1.5, 2.5), depth=(4, 40), leg=(400, 1200), spacing=(40, 120), legs=5,
+                    amplitude=(12, 35), period=(30, 100)),
+            _environment(rng, (0.0, 0.4), (0.0, 2.0)))
 
 
 def _locked_rough(rng, duration):

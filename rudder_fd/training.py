@@ -12,7 +12,7 @@
    engine, 1.96 sigma (Eq. 13), Lilliefors check (Algorithm 1), and how sigma grows with the
    manoeuvre (:func:`~rudder_fd.chain.threshold.fit_relative`);
 4. the CUSUM alarm levels are set on the same held-out residuals divided by the very
-   threshold the monitor will use (model band plus sensor term);
+   threshold the monitor will use (model band, its growth with the manoeuvre, sensor term);
 5. what the chain must not take from any simulator is fitted on all healthy ticks: the
    autopilot's allocation (:mod:`rudder_fd.chain.allocation`) and, with fin current sensors,
    the current load model;
@@ -197,7 +197,7 @@ def calibrate_cusum(z_segments: Sequence[np.ndarray], *, drift: float = 0.5, z_c
     """Alarm level h of the CUSUM, per channel, from held-out healthy ``residual / threshold``.
 
     ``z_segments`` are the normalized residuals exactly as the monitor forms them (the
-    threshold with its sensor term). The detector runs without an alarm level over every
+    threshold with its growth term and its sensor term). The detector runs without an alarm level over every
     segment and ``h_c = max(floor, CUSUM_MARGIN * largest statistic of channel c)``: the
     healthy data seen in training then never alarms, with margin for what it did not show.
     Per channel, because the channels differ: pitch during depth changes is predicted far

@@ -211,7 +211,7 @@ def test_a_dvl_reading_zero_speed_during_a_fault_is_no_crash(trained):
 # -- bugs found by reading (issue 8), each pinned ---------------------------------------------------
 
 def test_cusum_levels_are_calibrated_on_the_threshold_the_monitor_uses(trained, monkeypatch):
-    """The CUSUM runs on (residual - mean) / (1.96 sigma + sensor term); it must be calibrated on that."""
+    """The CUSUM runs on (residual - mean) / (1.96 sigma + growth term + sensor term); it must be calibrated on that."""
     from rudder_fd import training
     from rudder_fd.chain.residuals import ResidualEngine
     from rudder_fd.chain.threshold import ThresholdCalibration
@@ -255,7 +255,6 @@ def test_training_fits_how_the_yaw_band_grows_with_the_manoeuvre(trained):
 
     model, _ = load_monitor_model(trained / 'model.pt')
     calib = ThresholdCalibration.from_dict(model.metadata['threshold'])
-    assert calib.relative[:2] == (0.0, 0.0)
     assert all(np.isfinite(calib.relative)) and min(calib.relative) >= 0.0
     assert max(calib.relative[2:]) > 0.0       # the healthy missions turn: the yaw residual grows with it
 

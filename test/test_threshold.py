@@ -180,5 +180,31 @@ def test_the_engine_widens_the_yaw_band_by_z_s1_times_the_predicted_acceleration
         fake.acc = 0.0
         *_, th = engine.push(tick)
     np.testing.assert_allclose(th, base, atol=1e-12)
-    bare = ResidualEngine(fake, calibrate(_residuals()), 10.0, 20, 2.0, 5.0, np.zeros(4))
-    assert bare._relative is None                       # no fitted term: the constant band, no extra work
+    engine.reset()                                      # a restart forgets the yaw window too
+    fake.acc = -0.4
+    for _ in range(19):
+        *_, th = engine.push(tick)
+    assert np.all(np.isinf(th))                         # no threshold before the window is full
+    *_, th = engine.push(tick)
+    np.testing.assert_allclose(th, base + 1.96 * np.array([0.0, 0.0, 0.3 * 0.4, 0.1 * 0.4 * 2.0]))
+    bare_cal = ThresholdCalibration(**{**cal.__dict__, 'relative': (0.0,) * 4})
+    bare = ResidualEngine(fake, bare_cal, 10.0, 20, 2.0, 5.0, np.zeros(4))
+    for _ in range(30):
+        *_, th = bare.push(tick)
+    np.testing.assert_allclose(th, base)                # no fitted term: the paper's constant band
+
+
+def test_fit_relative_edges_and_a_bad_file():
+    rng = np.random.default_rng(3)
+    a = rng.uniform(0.0, 1.0, 2000)
+    shrinking = rng.normal(0, 1.0, 2000) * (0.5 - 0.4 * a)          # sigma falls with activity
+    assert fit_relative(np.column_stack([shrinking]), np.column_stack([a])) == (0.0,)
+    assert fit_relative(np.ones((4, 1)), np.ones((4, 1))) == (0.0,)  # fewer than 5 ticks: no fit
+    with pytest.raises(ValueError, match='same'):
+        fit_relative(np.ones((10, 4)), np.ones((9, 4)))
+    data = calibrate(_residuals()).to_dict()
+    data['relative'] = [0.0, 0.0, float('nan'), 0.0]
+    with pytest.raises(ModelError, match='relative must be finite'):
+        ThresholdCalibration.from_dict(data)
+    assert ThresholdCalibration(**{**calibrate(_residuals()).__dict__,
+                                   'relative': np.array([0.0, 0.0, 0.2, 0.1])}).relative == (0.0, 0.0, 0.2, 0.1)

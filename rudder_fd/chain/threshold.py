@@ -12,7 +12,8 @@ The threshold of a residual channel has two parts:
 fits one: ``z s1 a(t)``, the predictor's error growing with the manoeuvre (:func:`fit_relative`).
 A small LSTM misses a share of a hard turn's yaw acceleration (on the healthy missions about
 a fifth) and nothing of a straight leg's, so a band fitted on the whole of the healthy data
-is too wide on the legs and too narrow in the turns. Development data, roll-held REMUS 100 in
+is too narrow in the turns. The term only widens: the band on a straight leg stays the
+paper's ``z sigma`` (``sigma`` of all held-out ticks, turns included), ``s0`` is not used. Development data, roll-held REMUS 100 in
 rough zigzags: 107 false diagnoses in 4 h without the term, none with it; the development
 set's detections were unchanged within a run or two per vehicle. Algorithm 1 checks with a Lilliefors test
 that the healthy residuals are close to normal, which is what makes ``1.96 sigma`` a 95 % band;
@@ -131,8 +132,8 @@ class ThresholdCalibration:
 
     def __post_init__(self) -> None:
         n = len(self.channels)
-        if not self.relative:
-            object.__setattr__(self, 'relative', (0.0,) * n)
+        relative = tuple(float(v) for v in self.relative)
+        object.__setattr__(self, 'relative', relative if relative else (0.0,) * n)
         if any(not (math.isfinite(v) and v >= 0) for v in self.relative):
             raise ValueError(f'ThresholdCalibration: relative must be finite and >= 0, got {self.relative}')
         for name in ('mean', 'sigma', 'lilliefors_p', 'normal', 'relative'):
@@ -146,7 +147,9 @@ class ThresholdCalibration:
 
     @property
     def model_band(self) -> np.ndarray:
-        """(C,) model-error part of the threshold, ``z * sigma`` (channel units)."""
+        """(C,) constant model-error part of the threshold, ``z * sigma`` (channel units); the part
+        that grows with the manoeuvre is ``z * relative * activity``, added per tick by the
+        residual engine."""
         return self.z * np.asarray(self.sigma)
 
     def to_dict(self) -> dict[str, Any]:
@@ -274,7 +277,7 @@ def fit_relative(residuals: np.ndarray, activity: np.ndarray) -> tuple[float, ..
 
     A predictor errs in proportion to what it predicts: it misses a share of a hard
     manoeuvre's acceleration, nothing of a straight leg's. Model ``sigma(t) = s0 + s1 a(t)``,
-    ``a`` the channel's activity (:meth:`~rudder_fd.chain.residuals.ResidualEngine.activity`),
+    ``a`` the channel's activity (:attr:`~rudder_fd.chain.residuals.ResidualEngine.activity`),
     fitted by least squares on ``|e| sqrt(pi / 2)`` (for a normal ``e``, ``E|e| = sigma
     sqrt(2 / pi)``). Returns ``s1`` per channel, 0 where the channel has no activity or the
     fit does not grow.

@@ -7,7 +7,9 @@ Three sets, disjoint in mission families and in seeds (DESIGN.md, "How results a
 * **dev** -- the development set, for tuning: :data:`DEV_FAMILIES`, seeds from
   :data:`DEV_SEED`;
 * **locked** -- the locked test set, run to report and never to tune: :data:`LOCKED_FAMILIES`
-  (other routes, speeds 1.5-2.5 m/s, depths, sea states and currents), seeds from
+  (other routes, speeds 1.5-2.5 m/s, depths, sea states and currents; dev_zigzag, added
+  after the first locked set, is close to locked2_zigzag: both zigzag lawnmowers with
+  overlapping ranges), seeds from
   :data:`LOCKED_SEED`. When a change is made because of a locked result, the set is spent:
   draw a new one (change :data:`LOCKED_SEED` and the families) and say so in docs/evaluation.md.
 

@@ -89,9 +89,10 @@ class ResidualEngine:
         pred3 = self.model.predict_window(xw)
         res3 = tf.y - pred3
         self._yaw_res.append(float(res3[2]))
-        self._yaw_pred.append(abs(float(pred3[2])))
+        acc = abs(float(pred3[2]))
+        self._yaw_pred.append(acc)
         yaw_rate_res = self.dt * sum(self._yaw_res)
-        self.activity = np.array([0.0, 0.0, abs(float(pred3[2])), self.dt * sum(self._yaw_pred)])
+        self.activity = np.array([0.0, 0.0, acc, self.dt * sum(self._yaw_pred)])
         measured = np.array([tf.y[0], tf.y[1], tf.y[2], tf.r])
         predicted = np.array([pred3[0], pred3[1], pred3[2], tf.r - yaw_rate_res])
         residual = measured - predicted

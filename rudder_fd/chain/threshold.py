@@ -1,6 +1,6 @@
 """Adaptive threshold of the paper's section 3.4 (Algorithm 1, Eq. 13-16).
 
-The threshold of a residual channel has two parts:
+The paper's threshold of a residual channel has two parts:
 
 * the prediction-model error, ``z * sigma`` with ``sigma`` the population standard deviation
   of the healthy residuals (Eq. 13) and ``z = 1.96`` for a 95 % confidence interval;
@@ -8,16 +8,19 @@ The threshold of a residual channel has two parts:
   through the predictor, ``sum_i |dy/dx_i kappa_i|`` (Eq. 14-15), to which we add the accuracy
   of the measured output itself (see :func:`sensor_accuracy_term`).
 
-``lambda_max = z sigma + sensor term`` (Eq. 16). Beyond the paper, a third part where training
-fits one: ``z s1 a(t)``, the predictor's error growing with the manoeuvre (:func:`fit_relative`).
-A small LSTM misses a share of a hard turn's yaw acceleration (on the healthy missions about
-a fifth) and nothing of a straight leg's, so a band fitted on the whole of the healthy data
-is too narrow in the turns. The term only widens: the band on a straight leg stays the
-paper's ``z sigma`` (``sigma`` of all held-out ticks, turns included), ``s0`` is not used. Development data, roll-held REMUS 100 in
-rough zigzags: 107 false diagnoses in 4 h without the term, none with it; the development
-set's detections were unchanged within a run or two per vehicle. Algorithm 1 checks with a Lilliefors test
+``lambda_max = z sigma + sensor term`` (Eq. 16). Algorithm 1 checks with a Lilliefors test
 that the healthy residuals are close to normal, which is what makes ``1.96 sigma`` a 95 % band;
 the verdict is stored with the calibration so a user can see when it does not hold.
+
+Beyond the paper, a third part where training fits one: ``z s1 a(t)``, the predictor's error
+growing with the manoeuvre (:func:`fit_relative`; ``s1`` fitted and stored in the model, ``a``
+in the channel's units). A small LSTM misses a share of a hard turn's yaw acceleration (on
+the healthy missions about a fifth) and nothing of a straight leg's, so a band fitted on the
+whole of the healthy data is too narrow in the turns. The term only widens: on a straight
+leg the band stays the paper's ``z sigma`` (``sigma`` of all held-out ticks, turns
+included; ``s0`` is not used). Development data, roll-held REMUS 100 in rough zigzags: 107
+false diagnoses in 4 h without the term, none with it; the development set's detections
+were unchanged within a run or two per vehicle.
 
 Residual channels, in this order everywhere: :data:`CHANNELS` -- pitch and roll (rad), yaw
 angular acceleration (rad/s^2) and yaw rate (rad/s, the paper's Eq. 21), each measured minus

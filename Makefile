@@ -25,7 +25,8 @@ $(STAMP): setup.py setup.cfg requirements.txt
 	$(PIP) install --quiet --no-deps --no-build-isolation -e .
 	touch $@
 
-TRAIN_SCENARIOS := healthy_survey healthy_turns healthy_zigzag healthy_depth_changes healthy_rough healthy_combined healthy_mixed
+TRAIN_SCENARIOS := healthy_survey healthy_turns healthy_zigzag healthy_depth_changes healthy_rough healthy_combined healthy_mixed \
+    $(foreach k,1 2 3 4 5 6,healthy_envelope_$(k))
 
 # The main job on shipped defaults: a mission whose starboard fin deflects 15 deg down at
 # 300 s, analyzed offline with the shipped model, then replayed at 20x through the monitor
@@ -37,7 +38,7 @@ demo: $(STAMP)
 	$(VENV)/bin/rudder-fd analyze --bag $(OUT)/starboard_down_15 --out $(OUT)/analysis
 	$(PY) -m rudder_fd.ros.demo $(OUT)/starboard_down_15 --rate 20 --out $(OUT)/dds
 
-# The shipped default model: seven healthy missions of 900 s (seed 101), 500 epochs (Table 3).
+# The shipped default model: thirteen healthy missions of 900 s (seed 101), 500 epochs (Table 3).
 model: $(STAMP)
 	rm -rf build/train
 	for s in $(TRAIN_SCENARIOS); do \

@@ -7,10 +7,10 @@
    into contiguous segments at resets and stale inputs;
 2. the predictor is fitted: SVD-LSTM (denoised features, the paper's method), LSTM (raw
    features) or RLS (raw features, lambda = 1: fitted once and frozen);
-3. the threshold is calibrated on the held-out tail of every segment (the predictor's
-   validation data): residuals of all four channels through the monitor's own residual
+3. the threshold is calibrated on held-out data, the tail of every 300 s block of every
+   segment (:func:`holdout_blocks`; the predictor's validation data): residuals of all four channels through the monitor's own residual
    engine, 1.96 sigma (Eq. 13), Lilliefors check (Algorithm 1), and how sigma grows with the
-   manoeuvre (:func:`~rudder_fd.chain.threshold.fit_relative`);
+   manoeuvre (:func:`~rudder_fd.chain.threshold.fit_growth`);
 4. the CUSUM alarm levels are set on the same held-out residuals divided by the very
    threshold the monitor will use (model band, its growth with the manoeuvre, sensor term);
 5. what the chain must not take from any simulator is fitted on all healthy ticks: the
@@ -43,7 +43,7 @@ from rudder_fd.chain.features import FEATURE_NAMES, TARGETS, FeatureFrontEnd
 from rudder_fd.chain.monitor import CHANNELS, MonitorConfig
 from rudder_fd.chain.residuals import ResidualEngine
 from rudder_fd.chain.synchronizer import INPUTS, Synchronizer
-from rudder_fd.chain.threshold import ThresholdCalibration, calibrate, fit_relative
+from rudder_fd.chain.threshold import ThresholdCalibration, calibrate, fit_growth
 from rudder_fd.errors import BagError, RudderFdError
 from rudder_fd.samples import Sample
 from rudder_fd.vehicle import DetectionVehicle
@@ -78,8 +78,34 @@ class Segment:
         return self.t.shape[0]
 
     def tail(self, start: int) -> Segment:
-        return Segment(*(getattr(self, f)[start:] for f in
+        return self.part(start, len(self))
+
+    def part(self, start: int, stop: int) -> Segment:
+        """Rows ``[start, stop)``."""
+        return Segment(*(getattr(self, f)[start:stop] for f in
                          ('t', 'x', 'kappa', 'y', 'r', 'speed', 'commands', 'currents', 'flow')))
+
+
+HOLDOUT_BLOCK_S = 300.0
+"""Segments are cut into blocks of this length (s) before the train / held-out split, so the
+held-out tail of every block samples the whole mission (its turns, depth changes, sea state),
+not only how each bag happens to end (often a straight leg home)."""
+
+
+def holdout_blocks(segments: Sequence[Segment], block_ticks: int) -> list[Segment]:
+    """Every segment cut into consecutive blocks of ``block_ticks`` rows; a remainder shorter
+    than half a block stays with the block before it."""
+    if block_ticks < 1:
+        raise ValueError(f'block_ticks must be >= 1, got {block_ticks}')
+    out: list[Segment] = []
+    for seg in segments:
+        n = len(seg)
+        starts = list(range(0, n, block_ticks))
+        if len(starts) > 1 and n - starts[-1] < block_ticks / 2:
+            starts.pop()
+        bounds = starts[1:] + [n]
+        out.extend(seg.part(a, b) for a, b in zip(starts, bounds))
+    return out
 
 
 def extract_segments(samples: Iterable[Sample], vehicle: DetectionVehicle, *, rate_hz: float = 10.0,
@@ -172,7 +198,7 @@ def calibrate_thresholds(model: Any, segments: Sequence[Segment], rate_hz: float
     """Threshold calibration, CUSUM levels and the first-pass residuals of held-out segments.
 
     First pass without a threshold: the residuals give mean, sigma (Eq. 13), the Lilliefors
-    verdict and the growth of sigma with activity (:func:`~rudder_fd.chain.threshold.fit_relative`).
+    verdict and the growth of sigma with activity (:func:`~rudder_fd.chain.threshold.fit_growth`).
     Second pass with that threshold, exactly as the monitor runs: the CUSUM levels.
     """
     first = _residuals(model, None, segments, rate_hz, window, kappa_out)
@@ -182,7 +208,8 @@ def calibrate_thresholds(model: Any, segments: Sequence[Segment], rate_hz: float
                             'give longer healthy bags')
     calib = calibrate(res)
     activity = np.concatenate([a for _, _, a in first])
-    calib = dataclasses.replace(calib, relative=fit_relative(res - np.asarray(calib.mean), activity))
+    base, relative = fit_growth(res - np.asarray(calib.mean), activity)
+    calib = dataclasses.replace(calib, relative=relative, base=base)
     second = _residuals(model, calib, segments, rate_hz, window, kappa_out)
     cusum = calibrate_cusum([(r - np.asarray(calib.mean)) / th for r, th, _ in second])
     return calib, cusum, res
@@ -253,7 +280,8 @@ def train_model(bags: Sequence[Path], out: Path, vehicle: DetectionVehicle, *, m
     if transform is not None:
         for seg in segments:
             _apply_command_transform(seg, transform, vehicle)
-    pairs = [(s.x, s.y) for s in segments]
+    blocks = holdout_blocks(segments, round(HOLDOUT_BLOCK_S * rate_hz))
+    pairs = [(s.x, s.y) for s in blocks]
     if method is Method.RLS:
         trained: Any = RlsModel(FEATURE_NAMES, window=window)
         trained.fit(pairs, val_fraction=val_fraction)
@@ -262,8 +290,8 @@ def train_model(bags: Sequence[Path], out: Path, vehicle: DetectionVehicle, *, m
         trained = train_lstm(pairs, FEATURE_NAMES, window=window, epochs=epochs, seed=seed,
                              val_fraction=val_fraction, progress=progress, max_threads=threads)
         warnings = trained.warnings
-    cut = [int(math.floor(len(s) * (1.0 - val_fraction))) for s in segments]
-    calib_segments = [s.tail(c) for s, c in zip(segments, cut) if len(s) - c > window + 30]
+    cut = [int(math.floor(len(s) * (1.0 - val_fraction))) for s in blocks]
+    calib_segments = [s.tail(c) for s, c in zip(blocks, cut) if len(s) - c > window + 30]
     if roll_actuated_in_data(allocation) != vehicle.controls_roll:
         rms = [math.degrees(v) for v in allocation.demand_rms]
         warnings = warnings + (
@@ -299,7 +327,7 @@ def train_model(bags: Sequence[Path], out: Path, vehicle: DetectionVehicle, *, m
                       'rmse': float(np.sqrt(np.mean(res[:, i] ** 2)))} for i, name in enumerate(CHANNELS)}
     meta['validation'] = metrics
     save_model(out, trained, meta)
-    return TrainSummary(out, method, sum(cut), sum(len(s) - c for s, c in zip(segments, cut)), metrics,
+    return TrainSummary(out, method, sum(cut), sum(len(s) - c for s, c in zip(blocks, cut)), metrics,
                         dict(zip(CHANNELS, map(float, calib.sigma))),
                         dict(zip(CHANNELS, map(float, calib.lilliefors_p))),
                         time.perf_counter() - start, tuple(warnings))

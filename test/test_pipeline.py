@@ -243,13 +243,13 @@ def test_cusum_levels_are_calibrated_on_the_threshold_the_monitor_uses(trained, 
         if engine.ready:
             z.append((r - np.asarray(calib.mean)) / th)
     np.testing.assert_allclose(seen['z'][0], np.array(z), rtol=1e-9)
-    # the sensor term is in the band: the monitor's z is smaller than residual / (1.96 sigma) alone
-    band = 1.96 * np.asarray(calib.sigma)
+    # the sensor term is in the band: the monitor's z is smaller than residual / the model band alone
+    band = calib.model_band                     # 1.96 sigma, or 1.96 s0 where a growth is fitted
     assert np.all(np.abs(np.array(z)) <= np.abs(np.array(z) * np.array(th) / band) + 1e-12)
 
 
 def test_training_fits_how_the_yaw_band_grows_with_the_manoeuvre(trained):
-    """The model stores s1 per channel: yaw channels fitted (>= 0), pitch and roll none."""
+    """The model stores s1 per channel: roll and yaw channels fitted (>= 0), pitch none."""
     from rudder_fd.analysis import load_monitor_model
     from rudder_fd.chain.threshold import ThresholdCalibration
 
@@ -257,6 +257,25 @@ def test_training_fits_how_the_yaw_band_grows_with_the_manoeuvre(trained):
     calib = ThresholdCalibration.from_dict(model.metadata['threshold'])
     assert all(np.isfinite(calib.relative)) and min(calib.relative) >= 0.0
     assert max(calib.relative[2:]) > 0.0       # the healthy missions turn: the yaw residual grows with it
+    assert calib.relative[0] == 0.0 and calib.base[0] == 0.0      # pitch has no activity measure
+    for s0, s1, sigma in zip(calib.base, calib.relative, calib.sigma):
+        assert (s0 > 0) == (s1 > 0) and s0 <= sigma * 1.5             # a base only with a growth
+
+
+def test_held_out_data_is_the_tail_of_every_block_not_of_the_bag():
+    """holdout_blocks: 300 s blocks; a short remainder joins the block before; nothing lost or repeated."""
+    from rudder_fd import training
+
+    n = 7000
+    seg = training.Segment(np.arange(n) * 0.1, np.arange(n)[:, None] * np.ones((1, 27)), np.zeros((n, 27)),
+                           np.zeros((n, 3)), np.zeros(n), np.ones(n), np.zeros((n, 4)), np.zeros((n, 4)),
+                           np.zeros((n, 4)))
+    blocks = training.holdout_blocks([seg, seg.part(0, 1000), seg.part(0, 4600)], 3000)
+    assert [len(b) for b in blocks] == [3000, 4000, 1000, 3000, 1600]
+    np.testing.assert_array_equal(np.concatenate([b.t for b in blocks[:2]]), seg.t)
+    assert blocks[1].x[0, 0] == 3000.0 and blocks[1].tail(3200).t[0] == seg.t[6200]
+    with pytest.raises(ValueError, match='block_ticks'):
+        training.holdout_blocks([seg], 0)
 
 
 def test_a_model_without_cusum_calibration_is_refused_not_guessed(trained):

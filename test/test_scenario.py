@@ -57,7 +57,7 @@ def test_every_library_scenario_loads(name):
 def test_library_lists_files_then_20_fault_scenarios_in_order():
     assert NAMES[:len(LIBRARY_FILES)] == list(LIBRARY_FILES)
     assert NAMES[0] == DEFAULT_SCENARIO
-    assert len(NAMES) == len(set(NAMES)) == 7 + 8 + 3 * 4
+    assert len(NAMES) == len(set(NAMES)) == 13 + 8 + 3 * 4
     assert NAMES == scenario_names()
     assert all(load_scenario(n).faults == () for n in LIBRARY_FILES)
     assert all(len(load_scenario(n).faults) == 1 for n in NAMES[len(LIBRARY_FILES):])

@@ -7,9 +7,10 @@ import numpy as np
 import pytest
 from scipy import stats
 
+from rudder_fd.chain.features import FEATURE_NAMES
 from rudder_fd.errors import ModelError
-from rudder_fd.chain.threshold import (CHANNELS, ThresholdCalibration, adaptive_threshold, calibrate, fit_relative,
-                                 lilliefors, sensor_accuracy_term)
+from rudder_fd.chain.threshold import (CHANNELS, ThresholdCalibration, adaptive_threshold, calibrate, fit_growth,
+                                      fit_relative, lilliefors, sensor_accuracy_term)
 
 
 def test_lilliefors_accepts_normal_and_rejects_exponential():
@@ -131,6 +132,11 @@ def test_fit_relative_recovers_how_sigma_grows_with_activity():
     assert rel[3] == pytest.approx(0.0, abs=0.002)
     with pytest.raises(ValueError, match='same'):
         fit_relative(e, activity[:, :3])
+    s0, s1 = fit_growth(e, activity)
+    assert s1 == rel
+    assert s0[2] == pytest.approx(0.02, rel=0.05)        # sigma at rest, not the pooled one
+    assert s0[0] == s0[1] == s0[3] == 0.0               # no growth fitted: the band keeps sigma
+    assert float(np.std(e[:, 2])) > 3 * s0[2]
 
 
 def test_calibration_keeps_its_relative_term_and_reads_older_files_as_none():
@@ -139,16 +145,23 @@ def test_calibration_keeps_its_relative_term_and_reads_older_files_as_none():
     grown = ThresholdCalibration(**{**cal.__dict__, 'relative': (0.0, 0.0, 0.3, 0.12)})
     assert ThresholdCalibration.from_dict(json.loads(json.dumps(grown.to_dict()))) == grown
     older = grown.to_dict()
-    del older['relative']                               # a model calibrated before the term existed
+    del older['relative'], older['base']                # a model calibrated before the terms existed
     assert ThresholdCalibration.from_dict(older).relative == (0.0,) * 4
+    assert ThresholdCalibration.from_dict(older).base == (0.0,) * 4
+    based = ThresholdCalibration(**{**grown.__dict__, 'base': (0.0, 0.0, 0.004, 0.0)})
+    assert ThresholdCalibration.from_dict(json.loads(json.dumps(based.to_dict()))) == based
+    np.testing.assert_allclose(based.model_band, cal.z * np.array([*cal.sigma[:2], 0.004, cal.sigma[3]]))
+    np.testing.assert_allclose(grown.model_band, cal.z * np.array(cal.sigma))
+    with pytest.raises(ValueError, match='base must be finite and >= 0'):
+        ThresholdCalibration(**{**cal.__dict__, 'base': (0.0, -1.0, 0.0, 0.0)})
     with pytest.raises(ValueError, match='relative must be finite and >= 0'):
         ThresholdCalibration(**{**cal.__dict__, 'relative': (0.0, 0.0, -0.1, 0.0)})
     with pytest.raises(ValueError, match='relative has 3 values'):
         ThresholdCalibration(**{**cal.__dict__, 'relative': (0.0, 0.0, 0.1)})
 
 
-def test_the_engine_widens_the_yaw_band_by_z_s1_times_the_predicted_acceleration():
-    """Yaw acceleration: + z s1 |predicted|; yaw rate (Eq. 21's 2 s sum): + z s1 sum |predicted| dt."""
+def test_the_engine_widens_the_band_by_z_s1_times_the_activity():
+    """Yaw acceleration: + z s1 |predicted|; yaw rate (Eq. 21's 2 s sum): + z s1 sum |predicted| dt; roll: + z s1 |u r|."""
     from rudder_fd.chain.residuals import ResidualEngine
 
     class Fake:
@@ -168,6 +181,7 @@ def test_the_engine_widens_the_yaw_band_by_z_s1_times_the_predicted_acceleration
     fake = Fake()
     engine = ResidualEngine(fake, cal, 10.0, 20, 2.0, 5.0, np.zeros(4))
     tick = type('T', (), {'x': np.zeros(27), 'kappa': np.zeros(27), 'y': np.zeros(3), 'r': 0.0})()
+    i_ur = FEATURE_NAMES.index('ur')
     base = 1.96 * np.array(cal.sigma)
     for _ in range(30):                                 # straight flight: the paper's band
         *_, th = engine.push(tick)
@@ -187,6 +201,14 @@ def test_the_engine_widens_the_yaw_band_by_z_s1_times_the_predicted_acceleration
     assert np.all(np.isinf(th))                         # no threshold before the window is full
     *_, th = engine.push(tick)
     np.testing.assert_allclose(th, base + 1.96 * np.array([0.0, 0.0, 0.3 * 0.4, 0.1 * 0.4 * 2.0]))
+    turning = type('T', (), {'x': np.zeros(27), 'kappa': np.zeros(27), 'y': np.zeros(3), 'r': 0.0})()
+    turning.x[i_ur] = -0.8                              # roll: + z s1 |u r|, the turn's heel regressor
+    rolled = ResidualEngine(fake, ThresholdCalibration(**{**cal.__dict__, 'relative': (0.0, 0.01, 0.0, 0.0)}),
+                            10.0, 20, 2.0, 5.0, np.zeros(4))
+    for _ in range(20):
+        *_, th = rolled.push(turning)
+    np.testing.assert_allclose(th, base + 1.96 * np.array([0.0, 0.01 * 0.8, 0.0, 0.0]))
+    np.testing.assert_allclose(rolled.activity[1], 0.8)
     bare_cal = ThresholdCalibration(**{**cal.__dict__, 'relative': (0.0,) * 4})
     bare = ResidualEngine(fake, bare_cal, 10.0, 20, 2.0, 5.0, np.zeros(4))
     for _ in range(30):

@@ -6,8 +6,8 @@ paper's Eq. 21 over a sliding window anchored on the measured rate ``T`` seconds
 ``r_pred(t) = r(t - T) + sum r_dot_pred dt``, so its residual is the yaw-acceleration residual
 integrated over the window.
 
-The threshold is Eq. 16, ``1.96 sigma + sensor term``, plus, where training fitted one, a
-model-error term that grows with the manoeuvre (``1.96 s1 a(t)``, :func:`~rudder_fd.chain.threshold.fit_relative`,
+The threshold is Eq. 16, ``1.96 sigma + sensor term``, where training fitted it with a
+model band that grows with the manoeuvre, ``1.96 (s0 + s1 a(t))`` (:func:`~rudder_fd.chain.threshold.fit_growth`,
 ``a`` the :attr:`ResidualEngine.activity`): the sensor term (Eq. 14-15 plus the
 measured outputs' own accuracy) needs the predictor's Jacobian, computed by autograd once the
 window is full and then every ``sensitivity_period_s``; before the window is full there is
@@ -61,6 +61,7 @@ class ResidualEngine:
         rel = None if calibration is None else calibration.z * np.asarray(calibration.relative, dtype=float)
         self._relative = rel if rel is not None and np.any(rel > 0) else None
         self._x = np.zeros((window, len(FEATURE_NAMES)))
+        self._i_ur = FEATURE_NAMES.index('ur')
         self.reset()
 
     def reset(self) -> None:
@@ -69,8 +70,9 @@ class ResidualEngine:
         self._yaw_res: deque[float] = deque(maxlen=self._n_yaw)
         self._yaw_pred: deque[float] = deque(maxlen=self._n_yaw)
         self.activity = np.zeros(4)
-        """The last tick's activity per channel: 0 for pitch and roll, ``|predicted yaw
-        acceleration|`` (rad/s^2) and its integral over the yaw-rate window (rad/s)."""
+        """The last tick's activity per channel: 0 for pitch; for roll the turn's ``|u r|``
+        (m/s * rad/s, the regressor that drives a turn's heel); ``|predicted yaw acceleration|``
+        (rad/s^2) and its integral over the yaw-rate window (rad/s)."""
         self._sens_countdown = 0
         self._threshold = np.full(4, np.inf)
 
@@ -92,7 +94,7 @@ class ResidualEngine:
         acc = abs(float(pred3[2]))
         self._yaw_pred.append(acc)
         yaw_rate_res = self.dt * sum(self._yaw_res)
-        self.activity = np.array([0.0, 0.0, acc, self.dt * sum(self._yaw_pred)])
+        self.activity = np.array([0.0, abs(float(tf.x[self._i_ur])), acc, self.dt * sum(self._yaw_pred)])
         measured = np.array([tf.y[0], tf.y[1], tf.y[2], tf.r])
         predicted = np.array([pred3[0], pred3[1], pred3[2], tf.r - yaw_rate_res])
         residual = measured - predicted

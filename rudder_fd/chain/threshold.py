@@ -12,15 +12,18 @@ The paper's threshold of a residual channel has two parts:
 that the healthy residuals are close to normal, which is what makes ``1.96 sigma`` a 95 % band;
 the verdict is stored with the calibration so a user can see when it does not hold.
 
-Beyond the paper, a third part where training fits one: ``z s1 a(t)``, the predictor's error
-growing with the manoeuvre (:func:`fit_relative`; ``s1`` fitted and stored in the model, ``a``
-in the channel's units). A small LSTM misses a share of a hard turn's yaw acceleration (on
-the healthy missions about a fifth) and nothing of a straight leg's, so a band fitted on the
-whole of the healthy data is too narrow in the turns. The term only widens: on a straight
-leg the band stays the paper's ``z sigma`` (``sigma`` of all held-out ticks, turns
-included; ``s0`` is not used). Development data, roll-held REMUS 100 in rough zigzags: 107
-false diagnoses in 4 h without the term, none with it; the development set's detections
-were unchanged within a run or two per vehicle.
+Beyond the paper, where training fits it, the model band grows with the manoeuvre: ``z (s0 +
+s1 a(t))`` instead of ``z sigma`` (:func:`fit_growth`; ``s0`` and ``s1`` fitted on held-out
+healthy residuals and stored in the model; ``a`` the channel's activity,
+:attr:`~rudder_fd.chain.residuals.ResidualEngine.activity`: for roll the turn's ``|u r|``, for
+the yaw channels the predicted yaw acceleration). A small LSTM misses a share of a hard
+turn's yaw acceleration (on the healthy missions about a fifth) and of its heel, and nothing of
+a straight leg's: one ``sigma`` pooled over turns and straight legs is too narrow in the turns
+and too wide on the straight legs. Development data, roll-held REMUS 100 in rough zigzags:
+107 false diagnoses in 4 h with the constant band, none with the growing one; with ``s0`` as
+its base instead of the pooled sigma, the same variant's development faults were found as
+before (58 of 88) after training on missions with harder manoeuvres had widened the pooled
+sigma.
 
 Residual channels, in this order everywhere: :data:`CHANNELS` -- pitch and roll (rad), yaw
 angular acceleration (rad/s^2) and yaw rate (rad/s, the paper's Eq. 21), each measured minus
@@ -121,7 +124,10 @@ class ThresholdCalibration:
     normal : (C,) Algorithm 1's verdict per channel: ``h = 0 and p > 0.05``
     n_samples : number of residual rows the statistics were computed from
     relative : (C,) growth of the residual's sigma with the channel's activity (see
-        :func:`fit_relative`); zeros: the paper's constant band
+        :func:`fit_growth`); zeros: the paper's constant band
+    base : (C,) where a growth is fitted, the residual's sigma at zero activity (the fit's
+        intercept ``s0``); the band is then ``z (s0 + s1 a)`` instead of ``z sigma``. Zero
+        (also every model calibrated before it): the pooled ``sigma``
     """
 
     channels: tuple[str, ...]
@@ -132,14 +138,16 @@ class ThresholdCalibration:
     normal: tuple[bool, ...]
     n_samples: int
     relative: tuple[float, ...] = ()
+    base: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
         n = len(self.channels)
-        relative = tuple(float(v) for v in self.relative)
-        object.__setattr__(self, 'relative', relative if relative else (0.0,) * n)
-        if any(not (math.isfinite(v) and v >= 0) for v in self.relative):
-            raise ValueError(f'ThresholdCalibration: relative must be finite and >= 0, got {self.relative}')
-        for name in ('mean', 'sigma', 'lilliefors_p', 'normal', 'relative'):
+        for name in ('relative', 'base'):
+            values = tuple(float(v) for v in getattr(self, name))
+            object.__setattr__(self, name, values if values else (0.0,) * n)
+            if any(not (math.isfinite(v) and v >= 0) for v in getattr(self, name)):
+                raise ValueError(f'ThresholdCalibration: {name} must be finite and >= 0, got {getattr(self, name)}')
+        for name in ('mean', 'sigma', 'lilliefors_p', 'normal', 'relative', 'base'):
             if len(getattr(self, name)) != n:
                 raise ValueError(f'ThresholdCalibration: {name} has {len(getattr(self, name))} '
                                  f'values for {n} channels')
@@ -150,10 +158,11 @@ class ThresholdCalibration:
 
     @property
     def model_band(self) -> np.ndarray:
-        """(C,) constant model-error part of the threshold, ``z * sigma`` (channel units); the part
-        that grows with the manoeuvre is ``z * relative * activity``, added per tick by the
-        residual engine."""
-        return self.z * np.asarray(self.sigma)
+        """(C,) constant model-error part of the threshold (channel units): ``z * sigma``, or
+        ``z * base`` where a base is fitted; the part that grows with the manoeuvre is
+        ``z * relative * activity``, added per tick by the residual engine."""
+        base = np.asarray(self.base)
+        return self.z * np.where(base > 0, base, np.asarray(self.sigma))
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready mapping (plain lists, floats, bools) for a model's metadata."""
@@ -166,6 +175,7 @@ class ThresholdCalibration:
             'normal': [bool(v) for v in self.normal],
             'n_samples': int(self.n_samples),
             'relative': [float(v) for v in self.relative],
+            'base': [float(v) for v in self.base],
         }
 
     @classmethod
@@ -185,7 +195,8 @@ class ThresholdCalibration:
                        lilliefors_p=tuple(float(v) for v in data['lilliefors_p']),
                        normal=tuple(bool(v) for v in data['normal']),
                        n_samples=int(data['n_samples']),
-                       relative=tuple(float(v) for v in data.get('relative', ())))
+                       relative=tuple(float(v) for v in data.get('relative', ())),
+                       base=tuple(float(v) for v in data.get('base', ())))
         except KeyError as exc:
             raise ModelError(f'threshold calibration: missing key {exc.args[0]!r}') from None
         except (TypeError, ValueError) as exc:
@@ -275,15 +286,16 @@ def sensor_accuracy_term(sensitivity: np.ndarray, kappa: np.ndarray,
     return np.abs(s * k[..., None, :]).sum(axis=-1) + k_out
 
 
-def fit_relative(residuals: np.ndarray, activity: np.ndarray) -> tuple[float, ...]:
-    """Per channel, how the healthy residual's sigma grows with the channel's activity.
+def fit_growth(residuals: np.ndarray, activity: np.ndarray) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """Per channel, the healthy residual's sigma at rest and how it grows with the channel's activity.
 
     A predictor errs in proportion to what it predicts: it misses a share of a hard
     manoeuvre's acceleration, nothing of a straight leg's. Model ``sigma(t) = s0 + s1 a(t)``,
     ``a`` the channel's activity (:attr:`~rudder_fd.chain.residuals.ResidualEngine.activity`),
     fitted by least squares on ``|e| sqrt(pi / 2)`` (for a normal ``e``, ``E|e| = sigma
-    sqrt(2 / pi)``). Returns ``s1`` per channel, 0 where the channel has no activity or the
-    fit does not grow.
+    sqrt(2 / pi)``). Returns ``(s0, s1)`` per channel; both 0 where the channel has no
+    activity or the fit does not grow with it (or does not stay positive at rest), so the
+    band stays the paper's ``z sigma`` there.
 
     residuals : (N, C) healthy residuals minus their mean
     activity : (N, C) the activity of each tick and channel (>= 0)
@@ -291,17 +303,25 @@ def fit_relative(residuals: np.ndarray, activity: np.ndarray) -> tuple[float, ..
     r = np.abs(np.asarray(residuals, dtype=float)) * math.sqrt(math.pi / 2.0)
     a = np.asarray(activity, dtype=float)
     if r.shape != a.shape or r.ndim != 2:
-        raise ValueError(f'fit_relative: residuals {r.shape} and activity {a.shape} must be the same (N, C)')
-    out = []
+        raise ValueError(f'fit_growth: residuals {r.shape} and activity {a.shape} must be the same (N, C)')
+    s0, s1 = [], []
     for c in range(r.shape[1]):
         ac = a[:, c]
         if r.shape[0] < 5 or not np.any(ac > 0):
-            out.append(0.0)
+            s0.append(0.0)
+            s1.append(0.0)
             continue
         design = np.stack([np.ones_like(ac), ac], axis=1)
-        (_, slope), *_ = np.linalg.lstsq(design, r[:, c], rcond=None)
-        out.append(float(max(0.0, slope)))
-    return tuple(out)
+        (intercept, slope), *_ = np.linalg.lstsq(design, r[:, c], rcond=None)
+        grows = slope > 0 and intercept > 0
+        s0.append(float(intercept) if grows else 0.0)
+        s1.append(float(slope) if grows else 0.0)
+    return tuple(s0), tuple(s1)
+
+
+def fit_relative(residuals: np.ndarray, activity: np.ndarray) -> tuple[float, ...]:
+    """``s1`` of :func:`fit_growth` alone."""
+    return fit_growth(residuals, activity)[1]
 
 
 def adaptive_threshold(calib: ThresholdCalibration, sensor_term: np.ndarray) -> np.ndarray:

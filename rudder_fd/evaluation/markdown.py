@@ -36,8 +36,9 @@ def markdown(r: dict[str, Any]) -> str:
              f'- Three disjoint sets. **Training**: the scenario library\'s healthy missions '
              f'({", ".join(TRAIN_SCENARIOS)}; 900 s each, one seed), one model per vehicle variant, {r["epochs"]} '
              f'epochs. **Development** (for tuning): mission families {", ".join(DEV_FAMILIES)}. **Locked test '
-             f'set** (run to report, never to tune): families {", ".join(LOCKED_FAMILIES)}: other routes, '
-             'speeds 1.5-2.5 m/s, depths 4-40 m, sea states up to Hs 2.5 m, currents up to 0.4 m/s; seeds '
+             f'set** (run to report, never to tune): families {", ".join(LOCKED_FAMILIES)}: other routes '
+             '(expanding squares, depth yo-yos, stars of out-and-back legs), speeds 1.5-2.5 m/s, depths 4-50 m, '
+             'sea states up to Hs 2.5 m, currents up to 0.5 m/s; seeds '
              'disjoint from the other sets. A change made because of a locked result spends the set.',
              '- Vehicle variants: Sailfish-210 and REMUS 100, each with its autopilot\'s roll loop off and on '
              '(a PD loop adding differential fin commands); each trained on its own healthy missions.',

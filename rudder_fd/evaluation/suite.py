@@ -3,13 +3,13 @@
 Three sets, disjoint in mission families and in seeds (DESIGN.md, "How results are counted"):
 
 * **train** -- the healthy missions a model is fitted on: the scenario library's healthy
-  missions (``rudder-fd simulate --list``), seed :data:`TRAIN_SEED`;
+  missions (``rudder-fd simulate --list``: seven scripted ones and six healthy_envelope_*
+  drawn at random), seed :data:`TRAIN_SEED`;
 * **dev** -- the development set, for tuning: :data:`DEV_FAMILIES`, seeds from
   :data:`DEV_SEED`;
 * **locked** -- the locked test set, run to report and never to tune: :data:`LOCKED_FAMILIES`
-  (other routes, speeds 1.5-2.5 m/s, depths, sea states and currents; dev_zigzag, added
-  after the first locked set, is close to locked2_zigzag: both zigzag lawnmowers with
-  overlapping ranges), seeds from
+  (other routes -- expanding squares, depth yo-yos, stars of out-and-back legs -- speeds
+  1.5-2.5 m/s, depths to 50 m, sea states to Hs 2.5 m and currents to 0.5 m/s), seeds from
   :data:`LOCKED_SEED`. When a change is made because of a locked result, the set is spent:
   draw a new one (change :data:`LOCKED_SEED` and the families) and say so in docs/evaluation.md.
 
@@ -30,12 +30,17 @@ from rudder_fd.fins import FINS
 
 TRAIN_SEED: Final[int] = 101
 DEV_SEED: Final[int] = 10_000
-LOCKED_SEED: Final[int] = 70_000
-"""The second locked set (the first, seed 50000 with families locked_*, was spent by the fix that
-followed its fourth run; docs/evaluation.md)."""
+LOCKED_SEED: Final[int] = 90_000
+"""The third locked set. The first (seed 50000, families locked_*) was spent by the fix that
+followed its fourth run, the second (seed 70000, families locked2_*) by the training missions
+added after its first run (docs/evaluation.md)."""
 
 TRAIN_SCENARIOS: Final[tuple[str, ...]] = ('healthy_survey', 'healthy_turns', 'healthy_zigzag',
-                                           'healthy_depth_changes', 'healthy_rough', 'healthy_combined', 'healthy_mixed')
+                                           'healthy_depth_changes', 'healthy_rough', 'healthy_combined', 'healthy_mixed',
+                                           *(f'healthy_envelope_{k}' for k in range(1, 7)))
+"""The healthy_envelope_* missions since the third locked set: the scripted seven show one
+manoeuvre at a time, and the second locked set's false alarms came where hard turns, depth
+changes, speed and waves came together, beyond anything the model had been trained on."""
 TRAIN_DURATION_S: Final[float] = 900.0
 
 WINDOW_S: Final[float] = 60.0
@@ -148,46 +153,89 @@ def _dev_zigzag(rng, duration):
             _environment(rng, (0.1, 0.4), (1.0, 2.2)))
 
 
-def _locked_waypoints(rng, duration):
+def _dev_rough(rng, duration):
+    return (_schedule(rng, duration, gap=(40, 100), turn=(90, 180), depth=(5, 35), speed=(1.7, 2.5),
+                      p_depth=0.7, p_speed=0.5, first=float(rng.uniform(40, 100))),
+            _environment(rng, (0.1, 0.4), (1.2, 2.4)))
+
+
+def _locked_square(rng, duration):
+    """An expanding-square search: legs growing by one spacing every second leg, 90 deg turns,
+    a new depth on every leg, in a current up to 0.5 m/s."""
     speed = round(float(rng.uniform(1.5, 2.5)), 2)
-    north = east = 0.0
+    spacing = float(rng.uniform(40, 120))
     heading = float(rng.uniform(0, 2 * math.pi))
+    turn = float(rng.choice((-1, 1))) * math.pi / 2
+    north = east = 0.0
     points = []
-    reach = speed * duration * 1.3
-    travelled = 0.0
-    while travelled < reach:
-        heading += float(rng.uniform(-2.5, 2.5))
-        leg = float(rng.uniform(150, 500))
+    travelled, k = 0.0, 0
+    while travelled < speed * duration * 1.3:
+        leg = spacing * (k // 2 + 1)
         north += leg * math.cos(heading)
         east += leg * math.sin(heading)
         travelled += leg
         points.append({'north_m': round(north, 1), 'east_m': round(east, 1),
-                       'depth_m': round(float(rng.uniform(4, 40)), 1)})
+                       'depth_m': round(float(rng.uniform(4, 45)), 1)})
+        heading += turn
+        k += 1
     mission = {'kind': 'waypoints', 'speed_mps': speed, 'depth_m': points[0]['depth_m'],
                'heading_deg': round(math.degrees(float(np.arctan2(points[0]['east_m'], points[0]['north_m']))) % 360, 1),
                'waypoints': points}
-    return mission, _environment(rng, (0.0, 0.4), (0.0, 2.0))
+    return mission, _environment(rng, (0.1, 0.5), (0.0, 2.5))
 
 
-def _locked_zigzag(rng, duration):
-    return (_zigzag(rng, speed=(1.5, 2.5), depth=(4, 40), leg=(400, 1200), spacing=(40, 120), legs=5,
-                    amplitude=(12, 35), period=(30, 100)),
-            _environment(rng, (0.0, 0.4), (0.0, 2.0)))
+def _locked_yoyo(rng, duration):
+    """A depth yo-yo: shallow and deep in turn every 40-90 s, some heading and speed changes."""
+    heading = float(rng.uniform(0, 360))
+    shallow = lambda: round(float(rng.uniform(4, 10)), 1)      # noqa: E731
+    deep = lambda: round(float(rng.uniform(25, 50)), 1)        # noqa: E731
+    s0 = round(float(rng.uniform(1.5, 2.5)), 2)
+    points = [{'t_s': 0.0, 'depth_m': shallow(), 'heading_deg': round(heading, 1), 'speed_mps': s0}]
+    t, down = float(rng.uniform(30, 60)), True
+    while t < duration:
+        p = {'t_s': round(t, 1), 'depth_m': deep() if down else shallow()}
+        if rng.random() < 0.5:
+            heading = (heading + float(rng.choice((-1, 1))) * float(rng.uniform(10, 90))) % 360
+            p['heading_deg'] = round(heading, 1)
+        if rng.random() < 0.3:
+            p['speed_mps'] = round(float(rng.uniform(1.5, 2.5)), 2)
+        points.append(p)
+        down = not down
+        t += float(rng.uniform(40, 90))
+    mission = {'kind': 'schedule', 'speed_mps': s0, 'depth_m': points[0]['depth_m'],
+               'heading_deg': points[0]['heading_deg'], 'schedule': points}
+    return mission, _environment(rng, (0.0, 0.4), (0.5, 2.5))
 
 
-def _locked_rough(rng, duration):
-    return (_schedule(rng, duration, gap=(30, 110), turn=(30, 170), depth=(4, 40), speed=(1.5, 2.5),
-                      p_depth=0.6, p_speed=0.6, first=float(rng.uniform(40, 100))),
-            _environment(rng, (0.1, 0.4), (1.0, 2.5)))
+def _locked_star(rng, duration):
+    """A star: out-and-back legs from a centre, 140-180 deg reversals at each end, a new depth at
+    each point."""
+    speed = round(float(rng.uniform(1.5, 2.5)), 2)
+    bearing = float(rng.uniform(0, 2 * math.pi))
+    points = []
+    travelled = 0.0
+    while travelled < speed * duration * 1.3:
+        leg = float(rng.uniform(150, 400))
+        points.append({'north_m': round(leg * math.cos(bearing), 1), 'east_m': round(leg * math.sin(bearing), 1),
+                       'depth_m': round(float(rng.uniform(4, 40)), 1)})
+        points.append({'north_m': 0.0, 'east_m': 0.0, 'depth_m': round(float(rng.uniform(4, 40)), 1)})
+        travelled += 2 * leg
+        bearing += float(rng.choice((-1, 1))) * float(rng.uniform(0.0, 0.7))
+    mission = {'kind': 'waypoints', 'speed_mps': speed, 'depth_m': points[0]['depth_m'],
+               'heading_deg': round(math.degrees(float(np.arctan2(points[0]['east_m'], points[0]['north_m']))) % 360, 1),
+               'waypoints': points}
+    return mission, _environment(rng, (0.0, 0.5), (0.0, 2.5))
 
 
 Family = Callable[[np.random.Generator, float], tuple[dict[str, Any], dict[str, Any]]]
 
 DEV_FAMILIES: Final[dict[str, Family]] = {'dev_schedule': _dev_schedule, 'dev_lawnmower': _dev_lawnmower,
-                                          'dev_zigzag': _dev_zigzag}
-"""dev_zigzag (rough-water zigzags) since the fourth locked run: its false alarms had no counterpart here."""
-LOCKED_FAMILIES: Final[dict[str, Family]] = {'locked2_waypoints': _locked_waypoints, 'locked2_zigzag': _locked_zigzag,
-                                             'locked2_rough': _locked_rough}
+                                          'dev_zigzag': _dev_zigzag, 'dev_rough': _dev_rough}
+"""dev_zigzag (rough-water zigzags) since the fourth run of the first locked set, dev_rough (hard
+turns with depth and speed changes in waves) since the first run of the second: their false
+alarms had no counterpart here."""
+LOCKED_FAMILIES: Final[dict[str, Family]] = {'locked3_square': _locked_square, 'locked3_yoyo': _locked_yoyo,
+                                             'locked3_star': _locked_star}
 FAMILIES: Final[dict[str, Family]] = {**DEV_FAMILIES, **LOCKED_FAMILIES}
 
 

@@ -20,7 +20,7 @@ SCENARIO_DIR: Final[Path] = Path(__file__).resolve().parent.parent.parent / 'dat
 
 LIBRARY_FILES: Final[tuple[str, ...]] = (
     'healthy_survey', 'healthy_turns', 'healthy_zigzag', 'healthy_depth_changes',
-    'healthy_rough', 'healthy_combined', 'healthy_mixed')
+    'healthy_rough', 'healthy_combined', 'healthy_mixed', *(f'healthy_envelope_{k}' for k in range(1, 7)))
 """Library scenario files (stems in :data:`SCENARIO_DIR`), in the order they are listed."""
 
 DEFAULT_SCENARIO: Final[str] = 'healthy_survey'

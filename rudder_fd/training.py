@@ -93,8 +93,18 @@ not only how each bag happens to end (often a straight leg home)."""
 
 
 def holdout_blocks(segments: Sequence[Segment], block_ticks: int) -> list[Segment]:
-    """Every segment cut into consecutive blocks of ``block_ticks`` rows; a remainder shorter
-    than half a block stays with the block before it."""
+    """Every segment cut into consecutive blocks; a remainder shorter than half a block stays
+    with the block before it.
+
+    Parameters
+    ----------
+    segments : contiguous healthy stretches
+    block_ticks : rows per block (ticks, >= 1)
+
+    Returns
+    -------
+    The blocks, in order; together they hold every row of every segment exactly once.
+    """
     if block_ticks < 1:
         raise ValueError(f'block_ticks must be >= 1, got {block_ticks}')
     out: list[Segment] = []
@@ -306,7 +316,7 @@ def train_model(bags: Sequence[Path], out: Path, vehicle: DetectionVehicle, *, m
         'target_names': list(TARGETS), 'channels': list(CHANNELS),
         'provenance': {'rudder_fd': __version__, 'bags': [_bag_id(p) for p in bags],
                        'epochs': epochs if method is not Method.RLS else None, 'seed': seed,
-                       'val_fraction': val_fraction},
+                       'val_fraction': val_fraction, 'holdout_block_s': HOLDOUT_BLOCK_S},
     }
     out.parent.mkdir(parents=True, exist_ok=True)
     save_model(out, trained, meta)

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
 from rudder_fd.cli import main
@@ -128,3 +129,32 @@ def test_a_bad_parameter_file_stops_evaluate_before_any_work(tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.startswith('ERROR: ') and 'clear_s' in err and err.count('\n') == 1
     assert not (tmp_path / 'w' / 'train_bags').exists()
+
+
+def test_the_locked_families_fly_their_shapes():
+    """Expanding square: legs 1, 1, 2, 2, ... spacings at 90 deg; star: out and back through the
+    centre; yo-yo: shallow (4-10 m) and deep (25-50 m) in turn."""
+    import math
+
+    from rudder_fd.evaluation import suite
+
+    for seed in range(5):
+        rng = np.random.default_rng([seed, 7])
+        mission, env = suite.LOCKED_FAMILIES['locked3_square'](rng, 1800.0)
+        pts = [(0.0, 0.0)] + [(p['north_m'], p['east_m']) for p in mission['waypoints']]
+        legs = [np.subtract(b, a) for a, b in zip(pts, pts[1:])]
+        lengths = [float(np.hypot(*v)) for v in legs]
+        spacing = lengths[0]
+        np.testing.assert_allclose(lengths[:6], spacing * np.array([1, 1, 2, 2, 3, 3]), atol=0.3)
+        for v, w in zip(legs[:6], legs[1:7]):
+            assert abs(float(np.dot(v, w))) < 0.01 * float(np.hypot(*v) * np.hypot(*w))   # 90 deg turns (0.1 m rounding)
+        assert 0.1 <= env['current']['speed_mps'] <= 0.5
+
+        mission, _ = suite.LOCKED_FAMILIES['locked3_star'](np.random.default_rng([seed, 7]), 1800.0)
+        wps = mission['waypoints']
+        assert all(p['north_m'] == p['east_m'] == 0.0 for p in wps[1::2])
+        assert all(150 <= math.hypot(p['north_m'], p['east_m']) <= 400.1 for p in wps[0::2])
+
+        mission, _ = suite.LOCKED_FAMILIES['locked3_yoyo'](np.random.default_rng([seed, 7]), 1800.0)
+        depths = [p['depth_m'] for p in mission['schedule']]
+        assert all(4 <= d <= 10 for d in depths[0::2]) and all(25 <= d <= 50 for d in depths[1::2])

@@ -470,3 +470,15 @@ def test_errors_survive_pickling():
         Current(speed_mps=-1)
     copy = pickle.loads(pickle.dumps(info.value))
     assert isinstance(copy, ScenarioError) and str(copy) == str(info.value)
+
+
+def test_the_envelope_training_missions_are_the_drawn_ones():
+    """healthy_envelope_k.yaml is exactly what its seed draws (so the library file can be checked)."""
+    from rudder_fd.evaluation.suite import envelope_scenario_yaml
+    from rudder_fd.sim.scenario.library import SCENARIO_DIR
+
+    for k in range(1, 7):
+        assert (SCENARIO_DIR / f'healthy_envelope_{k}.yaml').read_text() == envelope_scenario_yaml(k)
+        sc = load_scenario(f'healthy_envelope_{k}')
+        turns = [s.heading_deg for s in sc.mission.schedule if s.heading_deg is not None]
+        assert len(turns) >= 6 and sc.duration_s == 900

@@ -135,7 +135,12 @@ def test_fit_relative_recovers_how_sigma_grows_with_activity():
     s0, s1 = fit_growth(e, activity)
     assert s1 == rel
     assert s0[2] == pytest.approx(0.02, rel=0.05)        # sigma at rest, not the pooled one
-    assert s0[0] == s0[1] == s0[3] == 0.0               # no growth fitted: the band keeps sigma
+    assert s0[0] == s0[1] == 0.0                        # no activity: the band keeps sigma
+    assert s0[3] == 0.0 or s0[3] == pytest.approx(0.01, rel=0.05)   # no growth: a noise-level slope at most
+    proportional = rng.normal(0, 1.0, n) * (0.3 * a)                 # sigma = s1 a: no positive intercept
+    s0p, s1p = fit_growth(np.column_stack([proportional]), np.column_stack([a]))
+    assert s0p == (0.0,) and s1p[0] == pytest.approx(0.3, rel=0.03)  # slope kept, base = pooled sigma
+    assert fit_growth(np.column_stack([e[:, 2]]), np.full((n, 1), 0.4)) == ((0.0,), (0.0,))  # constant activity
     assert float(np.std(e[:, 2])) > 3 * s0[2]
 
 
@@ -153,7 +158,9 @@ def test_calibration_keeps_its_relative_term_and_reads_older_files_as_none():
     np.testing.assert_allclose(based.model_band, cal.z * np.array([*cal.sigma[:2], 0.004, cal.sigma[3]]))
     np.testing.assert_allclose(grown.model_band, cal.z * np.array(cal.sigma))
     with pytest.raises(ValueError, match='base must be finite and >= 0'):
-        ThresholdCalibration(**{**cal.__dict__, 'base': (0.0, -1.0, 0.0, 0.0)})
+        ThresholdCalibration(**{**grown.__dict__, 'base': (0.0, -1.0, 0.0, 0.0)})
+    with pytest.raises(ValueError, match='a base only goes with a growth'):
+        ThresholdCalibration(**{**grown.__dict__, 'base': (0.004, 0.0, 0.0, 0.0)})
     with pytest.raises(ValueError, match='relative must be finite and >= 0'):
         ThresholdCalibration(**{**cal.__dict__, 'relative': (0.0, 0.0, -0.1, 0.0)})
     with pytest.raises(ValueError, match='relative has 3 values'):

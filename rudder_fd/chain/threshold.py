@@ -151,6 +151,9 @@ class ThresholdCalibration:
             if len(getattr(self, name)) != n:
                 raise ValueError(f'ThresholdCalibration: {name} has {len(getattr(self, name))} '
                                  f'values for {n} channels')
+        if any(b > 0 and g == 0 for b, g in zip(self.base, self.relative)):
+            raise ValueError(f'ThresholdCalibration: a base only goes with a growth (relative > 0), got base '
+                             f'{self.base} and relative {self.relative}')
         if not (math.isfinite(self.z) and self.z > 0):
             raise ValueError(f'ThresholdCalibration: z must be > 0, got {self.z}')
         if any(not (math.isfinite(s) and s >= 0) for s in self.sigma):
@@ -293,9 +296,10 @@ def fit_growth(residuals: np.ndarray, activity: np.ndarray) -> tuple[tuple[float
     manoeuvre's acceleration, nothing of a straight leg's. Model ``sigma(t) = s0 + s1 a(t)``,
     ``a`` the channel's activity (:attr:`~rudder_fd.chain.residuals.ResidualEngine.activity`),
     fitted by least squares on ``|e| sqrt(pi / 2)`` (for a normal ``e``, ``E|e| = sigma
-    sqrt(2 / pi)``). Returns ``(s0, s1)`` per channel; both 0 where the channel has no
-    activity or the fit does not grow with it (or does not stay positive at rest), so the
-    band stays the paper's ``z sigma`` there.
+    sqrt(2 / pi)``). Returns ``(s0, s1)`` per channel: both 0 where the channel has no
+    activity that varies or the fit does not grow with it (the band stays the paper's ``z
+    sigma``); ``s0 = 0`` with ``s1 > 0`` where the intercept is not positive (the band is
+    then ``z (sigma + s1 a)``: the pooled sigma as its base).
 
     residuals : (N, C) healthy residuals minus their mean
     activity : (N, C) the activity of each tick and channel (>= 0)
@@ -307,20 +311,19 @@ def fit_growth(residuals: np.ndarray, activity: np.ndarray) -> tuple[tuple[float
     s0, s1 = [], []
     for c in range(r.shape[1]):
         ac = a[:, c]
-        if r.shape[0] < 5 or not np.any(ac > 0):
+        if r.shape[0] < 5 or not np.ptp(ac) > 0:       # no activity, or none that varies: nothing to fit
             s0.append(0.0)
             s1.append(0.0)
             continue
         design = np.stack([np.ones_like(ac), ac], axis=1)
         (intercept, slope), *_ = np.linalg.lstsq(design, r[:, c], rcond=None)
-        grows = slope > 0 and intercept > 0
-        s0.append(float(intercept) if grows else 0.0)
-        s1.append(float(slope) if grows else 0.0)
+        s1.append(float(max(0.0, slope)))
+        s0.append(float(intercept) if slope > 0 and intercept > 0 else 0.0)
     return tuple(s0), tuple(s1)
 
 
 def fit_relative(residuals: np.ndarray, activity: np.ndarray) -> tuple[float, ...]:
-    """``s1`` of :func:`fit_growth` alone."""
+    """``s1`` of :func:`fit_growth` alone (the slope, kept whatever the intercept)."""
     return fit_growth(residuals, activity)[1]
 
 

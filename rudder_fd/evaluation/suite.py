@@ -227,6 +227,43 @@ def _locked_star(rng, duration):
     return mission, _environment(rng, (0.0, 0.5), (0.0, 2.5))
 
 
+ENVELOPE_SEED: Final[int] = 20_000
+"""healthy_envelope_k was drawn with seed ENVELOPE_SEED + k (:func:`envelope_scenario_yaml`)."""
+
+_ENVELOPE_HEAD = """# healthy_envelope_{k}: hard manoeuvres combined, in waves -- one of six drawn at random (seed {seed})
+# from the ranges of the operating envelope: heading changes of 20-180 deg every 40-150 s, half
+# of them with a depth change (4-40 m), speed changes (1.5-2.5 m/s), current up to 0.4 m/s,
+# Hs up to 2.5 m. The scripted missions above exercise one manoeuvre at a time; healthy data
+# must also show them together (a 170 deg turn while climbing 15 m at 2.4 m/s in waves), or
+# the predictor meets them first in a mission it monitors.
+"""
+
+
+def envelope_scenario_yaml(k: int) -> str:
+    """The text of the library's ``healthy_envelope_{k}.yaml`` (k = 1..6), drawn from its seed.
+
+    A training mission, not a benchmark family: drawn once and kept as a library file, so
+    ``make model`` and ``rudder-fd simulate --scenario`` fly it like the scripted ones
+    (``test_scenario.py`` checks the files are exactly this).
+    """
+    import yaml
+
+    seed = ENVELOPE_SEED + k
+    rng = np.random.default_rng([seed, 7])
+    mission = _schedule(rng, 900.0, gap=(40, 150), turn=(20, 180), depth=(4, 40), speed=(1.5, 2.5),
+                        p_depth=0.5, p_speed=0.4, first=float(rng.uniform(30, 90)))
+    env = _environment(rng, (0.0, 0.4), (0.0, 2.5))
+    speeds = [p['speed_mps'] for p in mission['schedule'] if 'speed_mps' in p]
+    data = {'name': f'healthy_envelope_{k}',
+            'description': f'Heading changes up to 180 deg with depth and speed changes, {min(speeds):g}-'
+                           f'{max(speeds):g} m/s, Hs {env["waves"]["significant_height_m"]:g} m, current '
+                           f'{env["current"]["speed_mps"]:g} m/s',
+            'vehicle': 'sailfish210', 'duration_s': 900, 'start_depth_m': mission['depth_m'],
+            'mission': mission, 'environment': env}
+    return _ENVELOPE_HEAD.format(k=k, seed=seed) + yaml.safe_dump(data, sort_keys=False, default_flow_style=None,
+                                                                  width=200)
+
+
 Family = Callable[[np.random.Generator, float], tuple[dict[str, Any], dict[str, Any]]]
 
 DEV_FAMILIES: Final[dict[str, Family]] = {'dev_schedule': _dev_schedule, 'dev_lawnmower': _dev_lawnmower,

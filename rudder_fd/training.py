@@ -8,9 +8,9 @@
 2. the predictor is fitted: SVD-LSTM (denoised features, the paper's method), LSTM (raw
    features) or RLS (raw features, lambda = 1: fitted once and frozen);
 3. the threshold is calibrated on held-out data, the tail of every 300 s block of every
-   segment (:func:`holdout_blocks`; the predictor's validation data): residuals of all four channels through the monitor's own residual
-   engine, 1.96 sigma (Eq. 13), Lilliefors check (Algorithm 1), and how sigma grows with the
-   manoeuvre (:func:`~rudder_fd.chain.threshold.fit_growth`);
+   segment (:func:`holdout_blocks`; the predictor's validation data): residuals of all four
+   channels through the monitor's own residual engine, 1.96 sigma (Eq. 13), Lilliefors check
+   (Algorithm 1), and how sigma grows with the manoeuvre (:func:`~rudder_fd.chain.threshold.fit_growth`);
 4. the CUSUM alarm levels are set on the same held-out residuals divided by the very
    threshold the monitor will use (model band, its growth with the manoeuvre, sensor term);
 5. what the chain must not take from any simulator is fitted on all healthy ticks: the

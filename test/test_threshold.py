@@ -10,7 +10,7 @@ from scipy import stats
 from rudder_fd.chain.features import FEATURE_NAMES
 from rudder_fd.errors import ModelError
 from rudder_fd.chain.threshold import (CHANNELS, ThresholdCalibration, adaptive_threshold, calibrate, fit_growth,
-                                      fit_relative, lilliefors, sensor_accuracy_term)
+                                      lilliefors, sensor_accuracy_term)
 
 
 def test_lilliefors_accepts_normal_and_rejects_exponential():
@@ -117,7 +117,7 @@ def test_adaptive_threshold_is_eq16():
 
 # -- the model-error term that grows with the manoeuvre ------------------------------------------
 
-def test_fit_relative_recovers_how_sigma_grows_with_activity():
+def test_fit_growth_recovers_how_sigma_grows_with_activity():
     """sigma(t) = s0 + s1 a(t): the fit finds s1 from |e| of normal residuals, and 0 where there is no growth."""
     rng = np.random.default_rng(5)
     n = 40_000
@@ -126,12 +126,12 @@ def test_fit_relative_recovers_how_sigma_grows_with_activity():
     e = np.column_stack([rng.normal(0, 0.01, n), rng.normal(0, 0.02, n),
                          rng.normal(0, 1.0, n) * (0.02 + 0.3 * a),      # grows: s1 = 0.3
                          rng.normal(0, 0.01, n)])                          # does not grow
-    rel = fit_relative(e, activity)
+    rel = fit_growth(e, activity)[1]
     assert rel[0] == 0.0 and rel[1] == 0.0            # no activity on the channel: no term
     assert rel[2] == pytest.approx(0.3, rel=0.03)
     assert rel[3] == pytest.approx(0.0, abs=0.002)
     with pytest.raises(ValueError, match='same'):
-        fit_relative(e, activity[:, :3])
+        fit_growth(e, activity[:, :3])[1]
     s0, s1 = fit_growth(e, activity)
     assert s1 == rel
     assert s0[2] == pytest.approx(0.02, rel=0.05)        # sigma at rest, not the pooled one
@@ -223,14 +223,14 @@ def test_the_engine_widens_the_band_by_z_s1_times_the_activity():
     np.testing.assert_allclose(th, base)                # no fitted term: the paper's constant band
 
 
-def test_fit_relative_edges_and_a_bad_file():
+def test_fit_growth_edges_and_a_bad_file():
     rng = np.random.default_rng(3)
     a = rng.uniform(0.0, 1.0, 2000)
     shrinking = rng.normal(0, 1.0, 2000) * (0.5 - 0.4 * a)          # sigma falls with activity
-    assert fit_relative(np.column_stack([shrinking]), np.column_stack([a])) == (0.0,)
-    assert fit_relative(np.ones((4, 1)), np.ones((4, 1))) == (0.0,)  # fewer than 5 ticks: no fit
+    assert fit_growth(np.column_stack([shrinking]), np.column_stack([a]))[1] == (0.0,)
+    assert fit_growth(np.ones((4, 1)), np.ones((4, 1)))[1] == (0.0,)  # fewer than 5 ticks: no fit
     with pytest.raises(ValueError, match='same'):
-        fit_relative(np.ones((10, 4)), np.ones((9, 4)))
+        fit_growth(np.ones((10, 4)), np.ones((9, 4)))
     data = calibrate(_residuals()).to_dict()
     data['relative'] = [0.0, 0.0, float('nan'), 0.0]
     with pytest.raises(ModelError, match='relative must be finite'):

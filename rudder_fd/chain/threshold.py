@@ -23,7 +23,8 @@ and too wide on the straight legs. Development data, roll-held REMUS 100 in roug
 107 false diagnoses in 4 h with the constant band, none with the growing one; with ``s0`` as
 its base instead of the pooled sigma, the same variant's development faults were found as
 before (58 of 88) after training on missions with harder manoeuvres had widened the pooled
-sigma.
+sigma (measured with s0 floored at half the pooled sigma, which raised roll's base by 3 %;
+the code uses s0 as fitted).
 
 Residual channels, in this order everywhere: :data:`CHANNELS` -- pitch and roll (rad), yaw
 angular acceleration (rad/s^2) and yaw rate (rad/s, the paper's Eq. 21), each measured minus
@@ -320,11 +321,6 @@ def fit_growth(residuals: np.ndarray, activity: np.ndarray) -> tuple[tuple[float
         s1.append(float(max(0.0, slope)))
         s0.append(float(intercept) if slope > 0 and intercept > 0 else 0.0)
     return tuple(s0), tuple(s1)
-
-
-def fit_relative(residuals: np.ndarray, activity: np.ndarray) -> tuple[float, ...]:
-    """``s1`` of :func:`fit_growth` alone (the slope, kept whatever the intercept)."""
-    return fit_growth(residuals, activity)[1]
 
 
 def adaptive_threshold(calib: ThresholdCalibration, sensor_term: np.ndarray) -> np.ndarray:

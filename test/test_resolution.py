@@ -36,14 +36,67 @@ def test_a_large_offset_is_a_deflection_at_once_and_a_small_one_stays_open():
 
 def test_a_lost_blade_hypothesis_is_dropped_only_when_the_estimate_keeps_contradicting_it():
     r = resolver()
+    hold = (0.0, 0.0, 4.0, 0.0)                # the port fin held at 4 deg
+    r.observe(hold)
     assert len(r.decide(0.0, 'port', -1, -6.8, 4.0, 0.0, blade_loaded=False)) == 2
     # the estimate stays where a lost blade at 1.7x puts it: both stay open
     for k in range(1, 30):
+        r.observe(hold)
         assert len(r.decide(k / RATE, 'port', -1, -6.9, 4.0, 0.0, blade_loaded=False)) == 2
     # the offset grows far beyond what the fin's angle can take away, for over confirm_s
     for k in range(30, 45):
+        r.observe(hold)
         cands = r.decide(k / RATE, 'port', -1, -14.0, 4.0, 0.0, blade_loaded=False)
     assert cands == (FaultType.DEFLECTION,)
+
+
+def test_a_moving_command_is_not_held_against_a_lagging_estimate():
+    """While the command jumps, the estimate (a mean roll balance) lags: no contradiction is
+    counted and no travel judged until the command has held its new place for settle_s."""
+    r = resolver()
+    offset, seen = -5.0, []
+    for k in range(200):
+        cmd = 3.5 if k < 50 else 33.0          # the autopilot drives the fin to 33 deg at 5 s
+        target = -(cmd + 1.5)                   # a lost blade: the zero-lift offset
+        offset += (target - offset) / (1.5 * RATE)        # the estimate follows with a 1.5 s lag
+        r.observe((0.0, 0.0, 0.0, cmd), (0.0, 0.0, 0.0, 1.5))
+        seen.append(r.decide(k / RATE, 'starboard', -1, offset, cmd, r.steady_flow('starboard'), False))
+    assert (FaultType.DEFLECTION,) not in seen
+    assert seen[-1] == (FaultType.BLADE_OFF,)
+
+
+def _waves(r, offset_of, n=400, seed=3):
+    """Drive ``r`` with a starboard command swinging 3 deg around 3.6 deg in waves (8 s period)
+    and an inflow swinging 6 deg around 1.5 deg; ``offset_of(mean command)`` gives the estimate."""
+    rng = np.random.default_rng(seed)
+    history, seen = [], []
+    for k in range(n):
+        t = k / RATE
+        cmd = 3.6 + 3.0 * np.sin(2 * np.pi * t / 8.0)
+        flow = 1.5 + 6.0 * np.sin(2 * np.pi * t / 8.0 + 1.2)
+        history.append(cmd)
+        lagged = float(np.mean(history[-15:]))
+        r.observe((0.0, 0.0, 0.0, cmd), (0.0, 0.0, 0.0, flow))
+        off = offset_of(lagged) + rng.normal(0.0, 0.4)
+        seen.append(r.decide(t, 'starboard', -1, off, cmd, r.steady_flow('starboard'), False))
+    return seen
+
+
+def test_in_waves_the_steady_inflow_is_the_mean_and_the_offset_following_the_command_is_a_lost_blade():
+    r = resolver()
+    # a lost blade, its offset estimated 1.35x too large (the nominal lift slope is off)
+    seen = _waves(r, lambda c: -1.35 * (c + 1.5))
+    assert abs(r.steady_flow('starboard') - 1.5) < 1.0     # the wave part averages out
+    assert (FaultType.DEFLECTION,) not in seen
+    assert seen[-1] == (FaultType.BLADE_OFF,)
+    assert seen.index((FaultType.BLADE_OFF,)) <= 20 * RATE
+
+
+def test_in_waves_an_offset_that_stays_is_a_deflection():
+    r = resolver()
+    seen = _waves(r, lambda c: -5.0)
+    assert (FaultType.BLADE_OFF,) not in seen
+    assert seen[-1] == (FaultType.DEFLECTION,)
 
 
 def test_where_the_autopilot_holds_roll_a_lost_blade_is_judged_by_the_angle_it_had_before():

@@ -336,7 +336,7 @@ class Monitor:
             centred = residual - self._mean
             z = centred / threshold
             self.isolator.observe(z, float(centred[I_ROLL]), tf.speed, tf.commands, float(tf.y[1]), tf.flow)
-            self.resolver.observe(degrees4(tf.commands))
+            self.resolver.observe(degrees4(tf.commands), degrees4(tf.flow))
             alarm = self.alarm.update(z)
             if any(alarm[i] for i in DEFLECTION_CHANNELS):
                 found = self.isolator.isolate()
@@ -370,7 +370,7 @@ class Monitor:
         if same and not latched.resolved and FaultType.BLADE_OFF in latched.candidates:
             before = None     # this alarm's baseline lies inside the open fault: no angle "before" it
         cands = self.resolver.decide(t, found.fin, found.sign, found.offset_deg, math.degrees(tf.commands[i]),
-                                     math.degrees(tf.flow[i]), self._blade_carries(found, tf),
+                                     self.resolver.steady_flow(found.fin), self._blade_carries(found, tf),
                                      None if before is None else math.degrees(float(before[i])))
         if (len(cands) > 1 and same and latched.resolved and latched.type in cands
                 and (latched.type is not FaultType.DEFLECTION or latched.direction == found.direction)):
@@ -424,11 +424,11 @@ class Monitor:
         if not evidence[i].resolved:
             # unloaded at one command only: lost, or stuck where it makes no lift (an offset of
             # minus its angle of attack)
-            stuck = -math.degrees(tf.commands[i] + tf.flow[i])
+            stuck = -(math.degrees(tf.commands[i]) + self.resolver.steady_flow(event.fin))
             return FaultEvent.unresolved((FaultType.BLADE_OFF, FaultType.DEFLECTION), event.fin, t,
                                          direction_of(event.fin, 1 if stuck > 0 else -1), stuck)
         if offset is not None and event.fin == latched.fin:
-            if self.resolver.fits_lost_blade(offset, math.degrees(tf.commands[i]), math.degrees(tf.flow[i])):
+            if self.resolver.fits_lost_blade(offset, math.degrees(tf.commands[i]), self.resolver.steady_flow(event.fin)):
                 return FaultEvent.unresolved((FaultType.BLADE_OFF, FaultType.DEFLECTION), event.fin, t,
                                              latched.direction, offset)
         return event

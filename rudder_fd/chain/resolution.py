@@ -23,9 +23,12 @@ Evidence that settles it, as it arrives:
   themselves report a jam or a lost blade directly, and a jam draws stall current as soon as
   its command moves away, so with current sensors a jam is left to them;
 * motion: once the fin's command has moved by :attr:`ResolutionConfig.move_deg` since the
-  decision, a deflection keeps its apparent offset while a lost blade's or a jam's follows
-  the command; this needs an offset estimate that follows the motion (roll free of the
-  autopilot and fin lift known).
+  decision and held there, or keeps swinging (waves, the pitch loop at work) so that the
+  offset estimate can be regressed on it, a deflection keeps its apparent offset while a
+  lost blade's or a jam's follows the command; this needs an offset estimate that follows
+  the motion (roll free of the autopilot and fin lift known). The estimate is a mean roll
+  balance and lags the blade, so nothing is judged while the command jumps, and the zero-lift
+  offset is built from the inflow's slow part (:meth:`TypeResolver.steady_flow`).
 
 A large offset far from the zero-lift one on a fin whose command has not travelled that
 far is a deflection at once (a 15 deg stuck offset in straight flight). Where the offset is
@@ -53,8 +56,24 @@ class ResolutionConfig:
         estimate's error: a few tenths of a degree of roll residual are one to two degrees of
         offset on the shipped vehicles; the inflow estimate adds about one more)
     travel_span_s : how far back the command's range is looked at for the jam hypothesis (s)
+    flow_time_s : time constant of the inflow's exponential mean the zero-lift offset is built
+        from (s; :meth:`TypeResolver.steady_flow`). The offset estimate is a roll balance, a
+        steady state, and the inflow is computed from velocity over ground: in waves its fast
+        part is the vehicle riding the orbital motion of the water, not flow through it
     move_deg : command travel after the decision that lets motion settle the type (deg)
+    settle_s : the command must have stayed at least ``move_deg`` beyond where it was at the
+        decision (on one side) this long before the travel is judged, its mean over that time
+        taken as the travel (s): the offset estimate is a mean roll balance, which lags the blade
     confirm_s : a hypothesis the offset estimate contradicts this long on end is dropped (s)
+    follow_s, sweep_deg, follow_sigmas : a command that keeps moving (waves, a pitch loop at
+        work) settles the type too: over the last ``travel_span_s`` since the decision, at
+        least ``follow_s`` of ticks, the offset estimate is regressed on the fin's command
+        (its mean over ``settle_s``, the estimate's lag). A deflection keeps its offset (slope
+        0), a lost blade's or a jam's follows the command (slope -1, scaled by the nominal
+        lift slope's error). Once the command's standard deviation is at least ``sweep_deg``
+        and the slope lies ``follow_sigmas`` standard errors beyond -1/2 (the midpoint), the
+        side it lies on decides; the standard error counts one independent sample per
+        ``settle_s``
     lost_blade_ratio, small_offset_deg : an apparent offset smaller than ``small_offset_deg``
         (deg; the sailfish210 lost blades of the development set showed 4-10 deg, its 15 deg
         deflections 11-19 deg)
@@ -69,13 +88,19 @@ class ResolutionConfig:
     tolerance_deg: float = 2.5
     tolerance_share: float = 0.1
     travel_span_s: float = 20.0
+    flow_time_s: float = 5.0
     move_deg: float = 4.0
+    settle_s: float = 2.0
     confirm_s: float = 1.0
+    follow_s: float = 10.0
+    sweep_deg: float = 1.0
+    follow_sigmas: float = 2.0
     lost_blade_ratio: float = 1.5
     small_offset_deg: float = 10.0
 
     def __post_init__(self) -> None:
-        for name in ('tolerance_deg', 'travel_span_s', 'move_deg', 'confirm_s', 'small_offset_deg'):
+        for name in ('tolerance_deg', 'travel_span_s', 'flow_time_s', 'move_deg', 'settle_s', 'follow_s', 'sweep_deg',
+                     'follow_sigmas', 'confirm_s', 'small_offset_deg'):
             if not getattr(self, name) > 0:
                 raise ValueError(f'ResolutionConfig.{name} must be > 0, got {getattr(self, name)}')
         if not 0 <= self.tolerance_share < 1:
@@ -96,6 +121,8 @@ class _Open:
     candidates: set[FaultType]
     stuck_deg: float | None = None   # where a jam would hold the blade (deg)
     against: dict[FaultType, int] | None = None   # ticks on end the estimate contradicted each
+    ticks: int = 0                   # decide() calls since the decision
+    track: deque | None = None       # (command mean, offset) pairs since the decision (deg)
 
 
 class TypeResolver:
@@ -123,15 +150,31 @@ class TypeResolver:
             raise ValueError(f'TypeResolver: leverage needs {len(FINS)} values in [0, 1), got {leverage}')
         self._commands: deque[tuple[float, ...]] = deque(maxlen=max(2, round(cfg.travel_span_s * rate_hz)))
         self._confirm = max(1, round(cfg.confirm_s * rate_hz))
+        self._settle = max(1, round(cfg.settle_s * rate_hz))
+        self._rate = float(rate_hz)
+        self._flow_gain = min(1.0, 1.0 / (cfg.flow_time_s * rate_hz))
         self._open: _Open | None = None
+        self._flow: list[float] | None = None
 
     def reset(self) -> None:
         self._commands.clear()
         self._open = None
+        self._flow = None
 
-    def observe(self, commands_deg: tuple[float, ...]) -> None:
-        """Every warm tick: the fin commands (deg, FINS order)."""
+    def observe(self, commands_deg: tuple[float, ...], flow_deg: tuple[float, ...] | None = None) -> None:
+        """Every warm tick: the fin commands and inflow angles (deg, FINS order; inflow None: 0)."""
         self._commands.append(commands_deg)
+        flow = [0.0] * len(FINS) if flow_deg is None else [float(f) for f in flow_deg]
+        if self._flow is None or not all(math.isfinite(f) for f in self._flow):
+            self._flow = flow
+        else:
+            g = self._flow_gain
+            self._flow = [m + g * (f - m) if math.isfinite(f) else m for m, f in zip(self._flow, flow)]
+
+    def steady_flow(self, fin: str) -> float:
+        """The inflow angle at ``fin`` (deg), its exponential mean over
+        :attr:`ResolutionConfig.flow_time_s`; 0 before the first tick."""
+        return 0.0 if self._flow is None else self._flow[FINS.index(fin)]
 
     def tolerance(self, offset_deg: float) -> float:
         """How far (deg) an apparent offset may lie from a hypothesis' prediction and still fit it."""
@@ -180,24 +223,83 @@ class TypeResolver:
             op = self._open = _Open(fin, sign, t, offset_deg, command_deg,
                                     self._initial(fin, offset_deg, command_deg, flow_deg, attack_before_deg),
                                     None if offset_deg is None else command_deg + offset_deg, {})
+        op.ticks += 1
+        i = FINS.index(fin)
+        if offset_deg is not None and len(self._commands) >= self._settle and self._held_still(i):
+            # (not while the command jumps: the estimate lags it by more than the mean's window)
+            if op.track is None:
+                op.track = deque(maxlen=self._commands.maxlen)
+            recent = [self._commands[-k][i] for k in range(1, self._settle + 1)]
+            op.track.append((sum(recent) / len(recent), offset_deg))
         cands = op.candidates
         if len(cands) > 1:
             if self.has_current and blade_loaded:
                 cands.discard(FaultType.BLADE_OFF)
             if self.offset_follows_motion and offset_deg is not None:
                 # the estimate follows the blade: drop what it keeps contradicting
+                # (judged only where the command has held still: the estimate lags a moving blade)
                 tol = self.tolerance(offset_deg)
-                self._contradict(op, FaultType.BLADE_OFF, not self.fits_lost_blade(offset_deg, command_deg, flow_deg))
-                if op.stuck_deg is not None:
-                    self._contradict(op, FaultType.JAM, abs(command_deg + offset_deg - op.stuck_deg) > tol)
-                moved = command_deg - op.command0
-                if abs(moved) >= self.config.move_deg and op.offset0 is not None:
+                if self._held_still(FINS.index(fin)):
+                    self._contradict(op, FaultType.BLADE_OFF,
+                                     not self.fits_lost_blade(offset_deg, command_deg, flow_deg))
+                    if op.stuck_deg is not None:
+                        self._contradict(op, FaultType.JAM, abs(command_deg + offset_deg - op.stuck_deg) > tol)
+                moved = self._held_travel(FINS.index(fin), op)
+                if moved is not None and op.offset0 is not None:
                     if abs(offset_deg - op.offset0) < abs(moved) / 2:      # the offset stayed: a stuck offset
                         cands.intersection_update({FaultType.DEFLECTION})
                     elif abs(offset_deg - (op.offset0 - moved)) < abs(moved) / 2:
                         cands.discard(FaultType.DEFLECTION)                # it followed the command
+                follows = self._follows(op)
+                if follows is True:
+                    cands.discard(FaultType.DEFLECTION)
+                elif follows is False and len(cands) > 1:
+                    cands.intersection_update({FaultType.DEFLECTION})
         order = (FaultType.JAM, FaultType.BLADE_OFF, FaultType.DEFLECTION)
         return tuple(c for c in order if c in cands) or (FaultType.DEFLECTION,)
+
+    def _follows(self, op: _Open) -> bool | None:
+        """True: the offset estimate follows the fin's command (slope near -1); False: it stays
+        (slope near 0); None: not known yet (see :attr:`ResolutionConfig.follow_s`)."""
+        cfg = self.config
+        track = op.track
+        n = 0 if track is None else len(track)
+        if n < max(3, round(cfg.follow_s * self._rate)):
+            return None
+        xs = [c for c, _ in track]
+        ys = [o for _, o in track]
+        mx, my = sum(xs) / n, sum(ys) / n
+        sxx = sum((x - mx) ** 2 for x in xs)
+        if sxx / n < cfg.sweep_deg ** 2:
+            return None
+        slope = sum((x - mx) * (y - my) for x, y in zip(xs, ys)) / sxx
+        resid = sum((y - my - slope * (x - mx)) ** 2 for x, y in zip(xs, ys)) / max(1, n - 2)
+        independent = max(3.0, n / self._settle)
+        se = math.sqrt(resid / (sxx / n) / (independent - 2))
+        if slope + cfg.follow_sigmas * se < -0.5:
+            return True
+        if slope - cfg.follow_sigmas * se > -0.5:
+            return False
+        return None
+
+    def _held_still(self, i: int) -> bool:
+        """Fin ``i``'s command spanned at most ``move_deg`` over the last :attr:`ResolutionConfig.settle_s`."""
+        n = min(self._settle, len(self._commands))
+        recent = [self._commands[-k][i] for k in range(1, n + 1)]
+        return bool(recent) and max(recent) - min(recent) <= self.config.move_deg
+
+    def _held_travel(self, i: int, op: _Open) -> float | None:
+        """Fin ``i``'s command travel since the decision (deg): its mean over the last
+        :attr:`ResolutionConfig.settle_s`, if it stayed at least ``move_deg`` beyond the
+        decision's command on one side all that time (and the decision is that old); else None."""
+        n = self._settle
+        if op.ticks < n or len(self._commands) < n:
+            return None
+        travel = [self._commands[-k][i] - op.command0 for k in range(1, n + 1)]
+        move = self.config.move_deg
+        if not (all(d >= move for d in travel) or all(d <= -move for d in travel)):
+            return None
+        return sum(travel) / n
 
     def _contradict(self, op: _Open, kind: FaultType, contradicted: bool) -> None:
         if kind not in op.candidates:

@@ -1,6 +1,7 @@
 """Persistence window, CUSUM and rudder-current detectors (paper sections 3.5.1-3.5.2, 4.2-4.3)."""
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
@@ -267,6 +268,29 @@ def test_fit_current_model_recovers_idle_and_gain():
     assert CurrentLoadModel.from_dict(json.loads(json.dumps(model.to_dict()))) == model
     np.testing.assert_allclose(model.expected_current(cmd[0], speed[0]),
                                idle + gain * speed[0] ** 2 * np.abs(cmd[0]), rtol=0.02, atol=0.003)
+
+
+def test_fit_current_model_finds_how_much_of_the_inflow_the_servo_feels():
+    """A hinge load that follows command + 0.5 inflow on the elevators and the command alone on
+    the rudders: the fitted weights are 0.5 and 0, and so are idle and gain; an older model's
+    dict without weights reads as 1."""
+    rng = np.random.default_rng(9)
+    n = 6000
+    idle, gain = np.array([0.05, 0.05, 0.06, 0.06]), np.array([0.3, 0.3, 0.25, 0.25])
+    weight = np.array([0.0, 0.0, 0.5, 0.5])
+    cmd = np.repeat(rng.uniform(-0.3, 0.3, (n // 20, 4)), 20, axis=0)
+    flow = np.repeat(rng.uniform(-0.15, 0.15, (n // 20, 4)), 20, axis=0)
+    speed = np.repeat(rng.uniform(1.5, 2.5, n // 20), 20)
+    cur = idle + gain * speed[:, None] ** 2 * np.abs(cmd + weight * flow) + rng.normal(0.0, 0.01, (n, 4))
+    model = fit_current_model(cur, cmd, speed, rate_hz=RATE, flow=flow)
+    assert model.flow_weight == (0.0, 0.0, 0.5, 0.5)
+    np.testing.assert_allclose(model.idle_a, idle, atol=0.003)
+    np.testing.assert_allclose(model.gain, gain, rtol=0.03)
+    old = model.to_dict()
+    del old['flow_weight']
+    assert CurrentLoadModel.from_dict(old).flow_weight == (1.0,) * 4
+    with pytest.raises(ValueError, match='flow_weight'):
+        dataclasses.replace(model, flow_weight=(0.0, 0.0, 0.5, 1.5))
 
 
 def test_fit_current_model_without_fin_motion_gives_no_blade_off_test():

@@ -167,6 +167,7 @@ class CurrentFaultDetector:
             self._peak = list(load_model.peak_current_a)
             self._noise = list(load_model.noise_a)
             self._floor = [max(min_expected_sigmas * s, 1e-3) for s in load_model.noise_a]
+            self._flow_weight = list(load_model.flow_weight)
         self.reset()
 
     def reset(self) -> None:
@@ -201,7 +202,8 @@ class CurrentFaultDetector:
         currents : (4,) servo currents (A), FINS order; NaN where unknown
         commands : (4,) fin commands (rad)
         speed_mps : speed through the water (m/s); NaN where unknown
-        flow : (4,) inflow angle at each fin (rad), from the vehicle file's geometry; None: 0
+        flow : (4,) inflow angle at each fin (rad), from the vehicle file's geometry; None: 0. It
+            enters a blade's load angle with the load model's fitted ``flow_weight``
         known_offsets : (4,) blade offsets (rad) of already diagnosed deflections: the blade then
             sits at command + offset, and a blade near zero lift is not a lost blade
 
@@ -243,7 +245,7 @@ class CurrentFaultDetector:
                 continue
             # blade off: load current far below what the pair partner says this blade should carry
             known = 0.0 if known_offsets is None else float(known_offsets[i])
-            flow_i = 0.0 if flow is None else float(flow[i])
+            flow_i = 0.0 if flow is None else self._flow_weight[i] * float(flow[i])
             blade = cmd + flow_i + known
             expected = self._gain[i] * v2 * abs(blade)
             quiet = math.isfinite(amps) and t >= self._quiet_from[i] - _EPS_S
@@ -252,7 +254,7 @@ class CurrentFaultDetector:
                 judged = False
                 j = self.partners[i]
                 other, other_cmd = float(currents[j]), float(commands[j])
-                partner_blade = other_cmd + (0.0 if flow is None else float(flow[j]))
+                partner_blade = other_cmd + (0.0 if flow is None else self._flow_weight[j] * float(flow[j]))
                 b = abs(other_cmd)
                 partner_ok = (math.isfinite(other) and t >= self._quiet_from[j] - _EPS_S
                               and other <= PARTNER_PEAK_MARGIN * self._peak[j]

@@ -48,6 +48,11 @@ class CurrentLoadModel:
         A load is measurable when it stands several of these above zero
     peak_current_a : (4,) the largest current a healthy servo drew outside start transients,
         99.9th percentile (A): a jam's stall current stands far above it
+    flow_weight : (4,) the share ``k`` of the inflow angle in the load's angle, ``alpha =
+        command + k * flow`` (fitted, :data:`FLOW_WEIGHTS`): a hinge moment follows both the
+        blade's deflection and its angle of attack, in proportions set by where the hinge
+        sits, and the inflow computed from velocity over ground is only partly flow through
+        the water. Older models: 1
     """
 
     fins: tuple[str, ...]
@@ -57,13 +62,16 @@ class CurrentLoadModel:
     n_samples: tuple[int, ...]
     noise_a: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0)
     peak_current_a: tuple[float, ...] = (math.inf, math.inf, math.inf, math.inf)
+    flow_weight: tuple[float, ...] = (1.0, 1.0, 1.0, 1.0)
 
     def __post_init__(self) -> None:
         if tuple(self.fins) != FINS:
             raise ValueError(f'CurrentLoadModel: fins must be {FINS}, got {self.fins}')
-        for name in ('idle_a', 'gain', 'residual_std_a', 'n_samples'):
+        for name in ('idle_a', 'gain', 'residual_std_a', 'n_samples', 'flow_weight'):
             if len(getattr(self, name)) != len(FINS):
                 raise ValueError(f'CurrentLoadModel: {name} needs {len(FINS)} values')
+        if any(not (math.isfinite(k) and 0 <= k <= 1) for k in self.flow_weight):
+            raise ValueError(f'CurrentLoadModel: flow_weight must be in [0, 1], got {self.flow_weight}')
         if any(not math.isfinite(v) for v in self.idle_a):
             raise ValueError(f'CurrentLoadModel: idle_a must be finite, got {self.idle_a}')
         if any(not (math.isfinite(g) and g >= 0) for g in self.gain):
@@ -86,7 +94,8 @@ class CurrentLoadModel:
                 'residual_std_a': [float(v) for v in self.residual_std_a],
                 'n_samples': [int(v) for v in self.n_samples],
                 'noise_a': [float(v) for v in self.noise_a],
-                'peak_current_a': [float(v) for v in self.peak_current_a]}
+                'peak_current_a': [float(v) for v in self.peak_current_a],
+                'flow_weight': [float(v) for v in self.flow_weight]}
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> CurrentLoadModel:
@@ -98,11 +107,17 @@ class CurrentLoadModel:
                        residual_std_a=tuple(float(v) for v in data['residual_std_a']),
                        n_samples=tuple(int(v) for v in data['n_samples']),
                        noise_a=tuple(float(v) for v in data['noise_a']),
-                       peak_current_a=tuple(float(v) for v in data['peak_current_a']))
+                       peak_current_a=tuple(float(v) for v in data['peak_current_a']),
+                       flow_weight=tuple(float(v) for v in data.get('flow_weight', (1.0,) * len(FINS))))
         except KeyError as exc:
             raise ModelError(f'current load model: missing key {exc.args[0]!r}') from None
         except (TypeError, ValueError) as exc:
             raise ModelError(f'current load model: {exc}') from None
+
+
+FLOW_WEIGHTS: tuple[float, ...] = (0.0, 0.25, 0.5, 0.75, 1.0)
+"""The inflow weights :func:`fit_current_model` tries per fin; the one with the least residual
+is kept (a grid, so the fit stays a linear least squares per weight)."""
 
 
 def transient_mask(commands: np.ndarray, rate_hz: float, transient_deg: float = 1.0,
@@ -138,7 +153,10 @@ def transient_mask(commands: np.ndarray, rate_hz: float, transient_deg: float = 
 def fit_current_model(currents: np.ndarray, commands: np.ndarray, speed: np.ndarray, *,
                       rate_hz: float = 10.0, transient_deg: float = 1.0,
                       transient_s: float = 0.5, flow: np.ndarray | None = None) -> CurrentLoadModel:
-    """Least-squares fit of ``I = c0 + c1 V^2 |alpha|`` per fin on healthy data, and its levels.
+    """Least-squares fit of ``I = c0 + c1 V^2 |command + k flow|`` per fin on healthy data, and its levels.
+
+    The inflow weight ``k`` is the one of :data:`FLOW_WEIGHTS` with the least residual (1
+    without ``flow``).
 
     Ticks inside start transients (:func:`transient_mask`) and rows with non-finite values
     are excluded.
@@ -168,29 +186,37 @@ def fit_current_model(currents: np.ndarray, commands: np.ndarray, speed: np.ndar
                          f'got {cur.shape}, {cmd.shape}, {spd.shape}')
     _positive('fit_current_model: rate_hz', rate_hz)
     skip = transient_mask(np.nan_to_num(cmd), rate_hz, transient_deg, transient_s)
-    alpha = cmd + (np.zeros_like(cmd) if flow is None else np.asarray(flow, dtype=float))
-    ok = np.isfinite(cur) & np.isfinite(alpha) & np.isfinite(spd)[:, None] & ~skip
-    idle, gain, std, count, noise, peak = [], [], [], [], [], []
+    inflow = np.zeros_like(cmd) if flow is None else np.asarray(flow, dtype=float)
+    weights = (1.0,) if flow is None else FLOW_WEIGHTS
+    ok = np.isfinite(cur) & np.isfinite(cmd + inflow) & np.isfinite(spd)[:, None] & ~skip
+    idle, gain, std, count, noise, peak, kept = [], [], [], [], [], [], []
     for i, fin in enumerate(FINS):
         m = ok[:, i]
-        x = spd[m] ** 2 * np.abs(alpha[m, i])
         y = cur[m, i]
-        if x.size < 10:
-            raise ValueError(f'fit_current_model: fin {fin}: only {x.size} usable ticks (need 10)')
-        c0, c1 = float(np.mean(y)), 0.0
-        if np.ptp(x) > 0:
-            a = np.column_stack([np.ones_like(x), x])
-            (f0, f1), *_ = np.linalg.lstsq(a, y, rcond=None)
-            if f1 > 0:
-                c0, c1 = float(f0), float(f1)
-        res = y - (c0 + c1 * x)
-        idle.append(float(c0))
-        gain.append(float(c1))
-        std.append(float(np.sqrt(np.sum(res ** 2) / max(1, x.size - 2))))
-        count.append(int(x.size))
+        if y.size < 10:
+            raise ValueError(f'fit_current_model: fin {fin}: only {y.size} usable ticks (need 10)')
+        best = None
+        for k in weights:
+            x = spd[m] ** 2 * np.abs(cmd[m, i] + k * inflow[m, i])
+            c0, c1 = float(np.mean(y)), 0.0
+            if np.ptp(x) > 0:
+                a = np.column_stack([np.ones_like(x), x])
+                (f0, f1), *_ = np.linalg.lstsq(a, y, rcond=None)
+                if f1 > 0:
+                    c0, c1 = float(f0), float(f1)
+            sd = float(np.sqrt(np.sum((y - (c0 + c1 * x)) ** 2) / max(1, y.size - 2)))
+            if best is None or sd < best[0] - 1e-12:
+                best = (sd, c0, c1, k)
+        sd, c0, c1, k = best
+        idle.append(c0)
+        gain.append(c1)
+        std.append(sd)
+        kept.append(float(k))
+        count.append(int(y.size))
         both = m[1:] & m[:-1]                      # consecutive quiet ticks
         diffs = np.diff(cur[:, i])[both]
         mad = float(np.median(np.abs(diffs - np.median(diffs)))) if diffs.size else 0.0
         noise.append(1.4826 * mad / math.sqrt(2.0))
         peak.append(float(np.quantile(y, 0.999)))
-    return CurrentLoadModel(FINS, tuple(idle), tuple(gain), tuple(std), tuple(count), tuple(noise), tuple(peak))
+    return CurrentLoadModel(FINS, tuple(idle), tuple(gain), tuple(std), tuple(count), tuple(noise), tuple(peak),
+                            tuple(kept))

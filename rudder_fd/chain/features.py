@@ -36,6 +36,12 @@ from rudder_fd.chain.synchronizer import Frame
 CURRENT_TIME_S: Final[float] = 60.0
 """Ocean currents change over minutes or longer (s); see :meth:`FeatureFrontEnd._flow`."""
 
+FLOW_TIME_S: Final[float] = 5.0
+"""Time constant of the exponential mean the inflow angles are given as (s); see
+:meth:`FeatureFrontEnd._flow`. Set on the development set: with the tick-by-tick inflow the
+sailfish210_roll elevators' fitted load per radian came out a seventh of the rudders' and their
+lost blades read as deflections; 5 s is about a wave period or two."""
+
 RAW_CHANNELS: Final[tuple[str, ...]] = (
     'u', 'v', 'w', 'p', 'q', 'r', 'roll', 'pitch', 'fx', 'fy', 'fz', 'n')
 """Sensor channels that are denoised, in this order."""
@@ -85,8 +91,9 @@ class TickFeatures:
     speed : V = |(u, v, w)| (m/s)
     commands : (4,) fin commands (rad, FINS order)
     currents : (4,) fin currents (A) or NaN when none received
-    flow : (4,) local inflow angle at each fin (rad, in the fin's sign convention): the blade's
-        angle of attack is about command + offset + flow (zero without fin geometry)
+    flow : (4,) local inflow angle at each fin (rad, in the fin's sign convention), its slow part
+        (:data:`FLOW_TIME_S`): the blade's angle of attack is about command + offset + flow
+        (zero without fin geometry)
     """
 
     t: float
@@ -142,6 +149,7 @@ class FeatureFrontEnd:
             self._denoiser.reset()
         self._prev_rates: tuple[float, float, float] | None = None
         self._v_mean: float | None = None
+        self._flow_mean: np.ndarray | None = None
         self.ticks = 0
 
     @property
@@ -208,6 +216,12 @@ class FeatureFrontEnd:
         (an exponential mean over :data:`CURRENT_TIME_S`, a current's time scale); a
         manoeuvre's sideslip is fast and stays. Heave is kept whole: the hull's steady angle
         of attack (trim against buoyancy) is real inflow and vertical currents are weak.
+
+        The angles are then given as their exponential mean over :data:`FLOW_TIME_S`: in waves
+        the vehicle rides the orbital motion of the water, so the fast part of its velocity
+        over ground is not flow through the water (a wave's orbital velocity at the fins is not
+        measured). The fault checks use the inflow to compare steady states (a roll balance, a
+        servo load over a second or more), where the slow part is what counts.
         """
         if self._fins is None:
             return np.zeros(len(FINS))
@@ -219,4 +233,7 @@ class FeatureFrontEnd:
             vx = u + q * rz - r * ry
             vt = vx * tx + (v + r * rx - p * rz) * ty + (w + p * ry - q * rx) * tz
             out.append(math.atan2(vt, abs(vx) + 1e-9))
-        return np.array(out)
+        now = np.array(out)
+        g = min(1.0, self.dt / FLOW_TIME_S)
+        self._flow_mean = now if self._flow_mean is None else self._flow_mean + g * (now - self._flow_mean)
+        return self._flow_mean.copy()

@@ -399,7 +399,8 @@ class Monitor:
         if pair is None or found.offset_deg is None:
             return self._blade.present
         measured, per_rad, floor, noise = pair
-        predicted = per_rad * abs(tf.commands[i] + tf.flow[i] + math.radians(found.offset_deg))
+        k = self._current.load_model.flow_weight[i]      # the inflow's weight in the load (fitted)
+        predicted = per_rad * abs(tf.commands[i] + k * tf.flow[i] + math.radians(found.offset_deg))
         return self._blade.update(found.fin, measured, predicted, floor, noise)
 
     def _current_event(self, t: float, tf: Any) -> FaultEvent | None:
@@ -415,6 +416,11 @@ class Monitor:
         if (latched is not None and FaultType.DEFLECTION in latched.candidates
                 and latched.offset_deg_est is not None):
             offset = latched.offset_deg_est
+            if not latched.resolved and self.resolver.decided_offset(latched.fin) is not None:
+                # open between a stuck offset and a lost blade: a stuck offset does not move, while
+                # the live estimate of a lost blade follows its command (its blade would then
+                # always sit at zero lift, and the current could never tell)
+                offset = self.resolver.decided_offset(latched.fin)
             known[FINS.index(latched.fin)] = math.radians(offset)
         evidence = self._current.update(t, tf.currents, tf.commands, tf.speed, tf.flow, known)
         event = _most_severe(evidence)

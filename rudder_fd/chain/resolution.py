@@ -28,7 +28,7 @@ Evidence that settles it, as it arrives:
   lost blade's or a jam's follows the command; this needs an offset estimate that follows
   the motion (roll free of the autopilot and fin lift known). The estimate is a mean roll
   balance and lags the blade, so nothing is judged while the command jumps, and the zero-lift
-  offset is built from the inflow's slow part (:meth:`TypeResolver.steady_flow`).
+  offset is built from the inflow's slow part (:data:`~rudder_fd.chain.features.FLOW_TIME_S`).
 
 A large offset far from the zero-lift one on a fin whose command has not travelled that
 far is a deflection at once (a 15 deg stuck offset in straight flight). Where the offset is
@@ -56,10 +56,6 @@ class ResolutionConfig:
         estimate's error: a few tenths of a degree of roll residual are one to two degrees of
         offset on the shipped vehicles; the inflow estimate adds about one more)
     travel_span_s : how far back the command's range is looked at for the jam hypothesis (s)
-    flow_time_s : time constant of the inflow's exponential mean the zero-lift offset is built
-        from (s; :meth:`TypeResolver.steady_flow`). The offset estimate is a roll balance, a
-        steady state, and the inflow is computed from velocity over ground: in waves its fast
-        part is the vehicle riding the orbital motion of the water, not flow through it
     move_deg : command travel after the decision that lets motion settle the type (deg)
     settle_s : the command must have stayed at least ``move_deg`` beyond where it was at the
         decision (on one side) this long before the travel is judged, its mean over that time
@@ -88,7 +84,6 @@ class ResolutionConfig:
     tolerance_deg: float = 2.5
     tolerance_share: float = 0.1
     travel_span_s: float = 20.0
-    flow_time_s: float = 5.0
     move_deg: float = 4.0
     settle_s: float = 2.0
     confirm_s: float = 1.0
@@ -99,7 +94,7 @@ class ResolutionConfig:
     small_offset_deg: float = 10.0
 
     def __post_init__(self) -> None:
-        for name in ('tolerance_deg', 'travel_span_s', 'flow_time_s', 'move_deg', 'settle_s', 'follow_s', 'sweep_deg',
+        for name in ('tolerance_deg', 'travel_span_s', 'move_deg', 'settle_s', 'follow_s', 'sweep_deg',
                      'follow_sigmas', 'confirm_s', 'small_offset_deg'):
             if not getattr(self, name) > 0:
                 raise ValueError(f'ResolutionConfig.{name} must be > 0, got {getattr(self, name)}')
@@ -152,7 +147,6 @@ class TypeResolver:
         self._confirm = max(1, round(cfg.confirm_s * rate_hz))
         self._settle = max(1, round(cfg.settle_s * rate_hz))
         self._rate = float(rate_hz)
-        self._flow_gain = min(1.0, 1.0 / (cfg.flow_time_s * rate_hz))
         self._open: _Open | None = None
         self._flow: list[float] | None = None
 
@@ -164,16 +158,13 @@ class TypeResolver:
     def observe(self, commands_deg: tuple[float, ...], flow_deg: tuple[float, ...] | None = None) -> None:
         """Every warm tick: the fin commands and inflow angles (deg, FINS order; inflow None: 0)."""
         self._commands.append(commands_deg)
-        flow = [0.0] * len(FINS) if flow_deg is None else [float(f) for f in flow_deg]
-        if self._flow is None or not all(math.isfinite(f) for f in self._flow):
-            self._flow = flow
-        else:
-            g = self._flow_gain
-            self._flow = [m + g * (f - m) if math.isfinite(f) else m for m, f in zip(self._flow, flow)]
+        if flow_deg is not None:
+            self._flow = [float(f) for f in flow_deg]
 
     def steady_flow(self, fin: str) -> float:
-        """The inflow angle at ``fin`` (deg), its exponential mean over
-        :attr:`ResolutionConfig.flow_time_s`; 0 before the first tick."""
+        """The inflow angle at ``fin`` last observed (deg; 0 before any): the front end gives its
+        slow part (:data:`~rudder_fd.chain.features.FLOW_TIME_S`), the one a steady offset is
+        compared with."""
         return 0.0 if self._flow is None else self._flow[FINS.index(fin)]
 
     def tolerance(self, offset_deg: float) -> float:
@@ -199,6 +190,11 @@ class TypeResolver:
         (plus the tolerance)."""
         return (offset_deg * zero_lift > 0
                 and abs(offset_deg) <= self.config.lost_blade_ratio * abs(zero_lift) + self.tolerance(offset_deg))
+
+    def decided_offset(self, fin: str) -> float | None:
+        """The offset estimate (deg) at the decision being resolved on ``fin``, or None."""
+        op = self._open
+        return None if op is None or op.fin != fin else op.offset0
 
     @property
     def decided_at(self) -> float | None:

@@ -1,4 +1,4 @@
-"""The front end's inflow angle at the fins: its slow part, the one steady fault checks compare with."""
+"""The front end's inflow angle at the fins: sway and heave by their slow part (waves), rotation whole."""
 import math
 
 import numpy as np
@@ -30,3 +30,7 @@ def test_the_inflow_keeps_the_trim_angle_and_drops_most_of_a_wave_swing():
     assert abs(amplitude - gain * swing) < 0.15 * gain * swing
     # the rudders see no heave
     assert np.allclose(late[:, FINS.index('top')], 0.0, atol=1e-9)
+    # a yaw rate loads the rudders at once: the rotation's inflow is not averaged
+    turn = front._flow(u, 0.0, trim_w, 0.0, 0.0, 0.3)
+    x_top = vehicle.fins.geometry()[0][FINS.index('top')][0]
+    assert abs(abs(math.degrees(turn[FINS.index('top')])) - abs(math.degrees(math.atan2(0.3 * x_top, u)))) < 0.01

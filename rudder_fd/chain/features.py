@@ -37,7 +37,7 @@ CURRENT_TIME_S: Final[float] = 60.0
 """Ocean currents change over minutes or longer (s); see :meth:`FeatureFrontEnd._flow`."""
 
 FLOW_TIME_S: Final[float] = 5.0
-"""Time constant of the exponential mean the inflow angles are given as (s); see
+"""Time constant of the exponential mean of sway and heave in the inflow angles (s); see
 :meth:`FeatureFrontEnd._flow`. Set on the development set: with the tick-by-tick inflow the
 sailfish210_roll elevators' fitted load per radian came out a seventh of the rudders' and their
 lost blades read as deflections; 5 s is about a wave period or two."""
@@ -91,9 +91,9 @@ class TickFeatures:
     speed : V = |(u, v, w)| (m/s)
     commands : (4,) fin commands (rad, FINS order)
     currents : (4,) fin currents (A) or NaN when none received
-    flow : (4,) local inflow angle at each fin (rad, in the fin's sign convention), its slow part
-        (:data:`FLOW_TIME_S`): the blade's angle of attack is about command + offset + flow
-        (zero without fin geometry)
+    flow : (4,) local inflow angle at each fin (rad, in the fin's sign convention; sway and
+        heave by their slow part, :data:`FLOW_TIME_S`): the blade's angle of attack is about
+        command + offset + flow (zero without fin geometry)
     """
 
     t: float
@@ -149,7 +149,7 @@ class FeatureFrontEnd:
             self._denoiser.reset()
         self._prev_rates: tuple[float, float, float] | None = None
         self._v_mean: float | None = None
-        self._flow_mean: np.ndarray | None = None
+        self._vw_mean: tuple[float, float] | None = None
         self.ticks = 0
 
     @property
@@ -217,23 +217,26 @@ class FeatureFrontEnd:
         manoeuvre's sideslip is fast and stays. Heave is kept whole: the hull's steady angle
         of attack (trim against buoyancy) is real inflow and vertical currents are weak.
 
-        The angles are then given as their exponential mean over :data:`FLOW_TIME_S`: in waves
+        Sway and heave then enter as their exponential mean over :data:`FLOW_TIME_S`: in waves
         the vehicle rides the orbital motion of the water, so the fast part of its velocity
         over ground is not flow through the water (a wave's orbital velocity at the fins is not
-        measured). The fault checks use the inflow to compare steady states (a roll balance, a
-        servo load over a second or more), where the slow part is what counts.
+        measured). The rotation's part (``omega x r_fin``, from the gyros) is flow through the
+        water as it is, and stays whole: a turn's yaw rate loads the rudders at once.
         """
         if self._fins is None:
             return np.zeros(len(FINS))
         a = self.dt / CURRENT_TIME_S
         self._v_mean = v if self._v_mean is None else self._v_mean + a * (v - self._v_mean)
         v = v - self._v_mean
+        g = min(1.0, self.dt / FLOW_TIME_S)
+        if self._vw_mean is None:
+            self._vw_mean = (v, w)
+        else:
+            self._vw_mean = (self._vw_mean[0] + g * (v - self._vw_mean[0]), self._vw_mean[1] + g * (w - self._vw_mean[1]))
+        v, w = self._vw_mean
         out = []
         for rx, ry, rz, tx, ty, tz in self._fins:
             vx = u + q * rz - r * ry
             vt = vx * tx + (v + r * rx - p * rz) * ty + (w + p * ry - q * rx) * tz
             out.append(math.atan2(vt, abs(vx) + 1e-9))
-        now = np.array(out)
-        g = min(1.0, self.dt / FLOW_TIME_S)
-        self._flow_mean = now if self._flow_mean is None else self._flow_mean + g * (now - self._flow_mean)
-        return self._flow_mean.copy()
+        return np.array(out)

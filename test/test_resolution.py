@@ -19,8 +19,6 @@ def test_a_lost_blade_explains_its_zero_lift_offset_within_the_lift_ratio():
     assert not r.fits_lost_blade(5.0, 4.0, 1.0)       # the wrong sign: lift added, not lost
     assert not r.fits_lost_blade(-15.0, 3.0, 0.5)     # far more than a lost blade can take away
     assert not r.fits_lost_blade(-1.0, 12.0, 0.0)     # far less than a lost blade takes away
-    assert r.fits_lost_blade(-28.0, 24.3, 0.3)        # large, at a large command: 1.14x
-    assert not r.fits_lost_blade(-28.0, 14.0, 0.3)    # large, twice what the command can take away
     strict = resolver(config=ResolutionConfig(lost_blade_ratio=1.0))
     assert not strict.fits_lost_blade(-7.2, 4.9, -0.8)
 

@@ -77,9 +77,8 @@ class ResolutionConfig:
         than the zero-lift offset ``-(command + inflow)``: the offset is scaled by the vehicle
         file's nominal lift slope and the inflow comes from nominal geometry, and a real fin's
         lift at a trim angle of a few degrees (the hull's and the other fins' downwash) is not
-        known better than that. Larger offsets must lie within ``large_offset_ratio`` of the
-        zero-lift one (plus the tolerance): a lost blade at a large command (a manoeuvre) reads
-        as large, while a 15 deg stuck offset at a trim command is a deflection at once
+        known better than that. Larger offsets must match the zero-lift one within the
+        tolerance, so a 15 deg stuck offset is a deflection at once
     """
 
     tolerance_deg: float = 2.5
@@ -93,7 +92,6 @@ class ResolutionConfig:
     follow_sigmas: float = 2.0
     lost_blade_ratio: float = 1.5
     small_offset_deg: float = 10.0
-    large_offset_ratio: float = 1.25
 
     def __post_init__(self) -> None:
         for name in ('tolerance_deg', 'travel_span_s', 'move_deg', 'settle_s', 'follow_s', 'sweep_deg',
@@ -102,8 +100,6 @@ class ResolutionConfig:
                 raise ValueError(f'ResolutionConfig.{name} must be > 0, got {getattr(self, name)}')
         if not 0 <= self.tolerance_share < 1:
             raise ValueError(f'ResolutionConfig.tolerance_share must be in [0, 1), got {self.tolerance_share}')
-        if not (math.isfinite(self.large_offset_ratio) and self.large_offset_ratio >= 1):
-            raise ValueError(f'ResolutionConfig.large_offset_ratio must be >= 1, got {self.large_offset_ratio}')
         if not (math.isfinite(self.lost_blade_ratio) and self.lost_blade_ratio >= 1):
             raise ValueError(f'ResolutionConfig.lost_blade_ratio must be >= 1, got {self.lost_blade_ratio}')
 
@@ -178,18 +174,14 @@ class TypeResolver:
     def fits_lost_blade(self, offset_deg: float, command_deg: float, flow_deg: float) -> bool:
         """True if a lost blade explains the apparent offset (deg) of a fin at this command and
         inflow (deg): the offset is the zero-lift one ``-(command + inflow)`` within the
-        tolerance, or of its sign and within :attr:`ResolutionConfig.lost_blade_ratio` of it
-        (a small offset; a large one: :attr:`ResolutionConfig.large_offset_ratio`)."""
+        tolerance, or (a small offset) of its sign and within
+        :attr:`ResolutionConfig.lost_blade_ratio` of it."""
         zero_lift = -(command_deg + flow_deg)
         tol = self.tolerance(offset_deg)
         if abs(offset_deg - zero_lift) <= tol:
             return True
         if abs(offset_deg) >= self.config.small_offset_deg:
-            # a large offset: a lost blade's only at a command as large, within the lift slope's
-            # error (at a trim command a 15 deg stuck offset stays a deflection at once)
-            r = self.config.large_offset_ratio
-            return (offset_deg * zero_lift > 0
-                    and abs(zero_lift) / r - tol <= abs(offset_deg) <= r * abs(zero_lift) + tol)
+            return False
         return (self._at_most(offset_deg, zero_lift)
                 and abs(offset_deg) >= abs(zero_lift) / self.config.lost_blade_ratio - tol)
 

@@ -65,7 +65,7 @@ def test_a_moving_command_is_not_held_against_a_lagging_estimate():
     assert seen[-1] == (FaultType.BLADE_OFF,)
 
 
-def _waves(r, offset_of, n=400, seed=3):
+def _waves(r, offset_of, n=400, seed=3, flow_swing=1.5, flow_phase=1.2):
     """Drive ``r`` with a starboard command swinging 3 deg around 3.6 deg in waves (8 s period)
     and the front end's slow inflow (1.5 deg, what is left of a 6 deg wave swing);
     ``offset_of(angle of attack)`` gives the estimate (the mean command plus the inflow)."""
@@ -74,7 +74,7 @@ def _waves(r, offset_of, n=400, seed=3):
     for k in range(n):
         t = k / RATE
         cmd = 3.6 + 3.0 * np.sin(2 * np.pi * t / 8.0)
-        flow = 1.5 + 1.5 * np.sin(2 * np.pi * t / 8.0 + 1.2)
+        flow = 1.5 + flow_swing * np.sin(2 * np.pi * t / 8.0 + flow_phase)
         history.append(cmd)
         lagged = float(np.mean(history[-15:]))
         r.observe((0.0, 0.0, 0.0, cmd), (0.0, 0.0, 0.0, flow))
@@ -93,10 +93,50 @@ def test_in_waves_an_offset_following_the_command_is_a_lost_blade():
 
 
 def test_in_waves_an_offset_that_stays_is_a_deflection():
+    """A -5 deg offset stays while the angle swings 2.1-8.1 deg: always within the lost-blade
+    ratio of the zero-lift offset, so only the regression can tell, and it does within 20 s."""
     r = resolver()
-    seen = _waves(r, lambda a: -5.0)
+    seen = _waves(r, lambda a: -5.0, flow_swing=0.0)
     assert (FaultType.BLADE_OFF,) not in seen
     assert seen[-1] == (FaultType.DEFLECTION,)
+    assert seen.index((FaultType.DEFLECTION,)) <= 20 * RATE
+
+
+def test_where_the_inflow_swings_against_the_command_the_angle_hardly_moves_and_it_stays_open():
+    """A lost blade whose angle of attack stays put (the pitch loop fights the waves' inflow):
+    the offset neither follows nor leaves the command's angle, so neither type is named."""
+    r = resolver()
+    seen = _waves(r, lambda a: -1.35 * a, flow_swing=3.0, flow_phase=np.pi)
+    assert (FaultType.DEFLECTION,) not in seen
+
+
+def test_motion_evidence_only_narrows_an_open_verdict():
+    """Without current sensors a jam and a lost blade can remain when the offset followed the
+    command; evidence that it stays cannot then empty the set into a deflection."""
+    cands = {FaultType.JAM, FaultType.BLADE_OFF}
+    TypeResolver._settle_on(cands, stays=True)
+    assert cands == {FaultType.JAM, FaultType.BLADE_OFF}
+    cands = {FaultType.BLADE_OFF, FaultType.DEFLECTION}
+    TypeResolver._settle_on(cands, stays=False)
+    assert cands == {FaultType.BLADE_OFF}
+    TypeResolver._settle_on(cands, stays=True)
+    assert cands == {FaultType.BLADE_OFF}
+
+
+def test_the_decided_offset_is_the_decision_s_on_its_fin_and_sign_and_outlives_the_alarm():
+    r = resolver()
+    r.observe((0.0, 0.0, 4.0, 0.0))
+    r.decide(0.0, 'port', -1, -6.8, 4.0, 0.0, blade_loaded=False)
+    r.observe((0.0, 0.0, 7.0, 0.0))
+    r.decide(0.1, 'port', -1, -9.5, 7.0, 0.0, blade_loaded=False)        # the live estimate moves on
+    assert r.decided_offset('port', -1) == -6.8
+    r.release()                                                          # the alarm dropped
+    assert r.decided_offset('port', -1) == -6.8
+    assert r.decided_offset('port', 1) is None and r.decided_offset('starboard', -1) is None
+    r.decide(0.2, 'port', 1, 5.0, 7.0, 0.0, blade_loaded=False)          # another decision
+    assert r.decided_offset('port', -1) is None and r.decided_offset('port', 1) == 5.0
+    r.reset()
+    assert r.decided_offset('port', 1) is None
 
 
 def test_where_the_autopilot_holds_roll_a_lost_blade_is_judged_by_the_angle_it_had_before():

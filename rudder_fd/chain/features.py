@@ -40,7 +40,8 @@ FLOW_TIME_S: Final[float] = 5.0
 """Time constant of the exponential mean of sway and heave in the inflow angles (s); see
 :meth:`FeatureFrontEnd._flow`. Set on the development set: with the tick-by-tick inflow the
 sailfish210_roll elevators' fitted load per radian came out a seventh of the rudders' and their
-lost blades read as deflections; 5 s is about a wave period or two."""
+lost blades read as deflections; 5 s is within the wave periods of the benchmark's seas (5-10 s),
+so a swing passes at a third or less."""
 
 RAW_CHANNELS: Final[tuple[str, ...]] = (
     'u', 'v', 'w', 'p', 'q', 'r', 'roll', 'pitch', 'fx', 'fy', 'fz', 'n')
@@ -213,15 +214,16 @@ class FeatureFrontEnd:
         The DVL measures velocity over ground, and the fins feel velocity through the water. A
         vehicle holding its heading in a cross current crabs: over ground it moves sideways,
         through the water hardly at all. So the sway velocity enters without its slow part
-        (an exponential mean over :data:`CURRENT_TIME_S`, a current's time scale); a
-        manoeuvre's sideslip is fast and stays. Heave is kept whole: the hull's steady angle
-        of attack (trim against buoyancy) is real inflow and vertical currents are weak.
+        (an exponential mean over :data:`CURRENT_TIME_S`, a current's time scale), and heave
+        with it: the hull's steady angle of attack (trim against buoyancy) is real inflow and
+        vertical currents are weak.
 
         Sway and heave then enter as their exponential mean over :data:`FLOW_TIME_S`: in waves
         the vehicle rides the orbital motion of the water, so the fast part of its velocity
         over ground is not flow through the water (a wave's orbital velocity at the fins is not
-        measured). The rotation's part (``omega x r_fin``, from the gyros) is flow through the
-        water as it is, and stays whole: a turn's yaw rate loads the rudders at once.
+        measured); a manoeuvre's sideslip, which builds over a turn, passes with that lag. The
+        rotation's part (``omega x r_fin``, from the gyros) is flow through the water as it is,
+        and stays whole: a turn's yaw rate loads the rudders at once.
         """
         if self._fins is None:
             return np.zeros(len(FINS))

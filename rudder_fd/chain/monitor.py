@@ -370,7 +370,7 @@ class Monitor:
         if same and not latched.resolved and FaultType.BLADE_OFF in latched.candidates:
             before = None     # this alarm's baseline lies inside the open fault: no angle "before" it
         cands = self.resolver.decide(t, found.fin, found.sign, found.offset_deg, math.degrees(tf.commands[i]),
-                                     self.resolver.steady_flow(found.fin), self._blade_carries(found, tf),
+                                     math.degrees(tf.flow[i]), self._blade_carries(found, tf),
                                      None if before is None else math.degrees(float(before[i])))
         if (len(cands) > 1 and same and latched.resolved and latched.type in cands
                 and (latched.type is not FaultType.DEFLECTION or latched.direction == found.direction)):
@@ -416,11 +416,13 @@ class Monitor:
         if (latched is not None and FaultType.DEFLECTION in latched.candidates
                 and latched.offset_deg_est is not None):
             offset = latched.offset_deg_est
-            if not latched.resolved and self.resolver.decided_offset(latched.fin) is not None:
+            sign = 1 if direction_of(latched.fin, 1) == latched.direction else -1
+            decided = None if latched.resolved else self.resolver.decided_offset(latched.fin, sign)
+            if decided is not None:
                 # open between a stuck offset and a lost blade: a stuck offset does not move, while
                 # the live estimate of a lost blade follows its command (its blade would then
                 # always sit at zero lift, and the current could never tell)
-                offset = self.resolver.decided_offset(latched.fin)
+                offset = decided
             known[FINS.index(latched.fin)] = math.radians(offset)
         evidence = self._current.update(t, tf.currents, tf.commands, tf.speed, tf.flow, known)
         event = _most_severe(evidence)
@@ -430,11 +432,11 @@ class Monitor:
         if not evidence[i].resolved:
             # unloaded at one command only: lost, or stuck where it makes no lift (an offset of
             # minus its angle of attack)
-            stuck = -(math.degrees(tf.commands[i]) + self.resolver.steady_flow(event.fin))
+            stuck = -math.degrees(tf.commands[i] + tf.flow[i])
             return FaultEvent.unresolved((FaultType.BLADE_OFF, FaultType.DEFLECTION), event.fin, t,
                                          direction_of(event.fin, 1 if stuck > 0 else -1), stuck)
         if offset is not None and event.fin == latched.fin:
-            if self.resolver.fits_lost_blade(offset, math.degrees(tf.commands[i]), self.resolver.steady_flow(event.fin)):
+            if self.resolver.fits_lost_blade(offset, math.degrees(tf.commands[i]), math.degrees(tf.flow[i])):
                 return FaultEvent.unresolved((FaultType.BLADE_OFF, FaultType.DEFLECTION), event.fin, t,
                                              latched.direction, offset)
         return event

@@ -27,8 +27,9 @@ Evidence that settles it, as it arrives:
   offset estimate can be regressed on it, a deflection keeps its apparent offset while a
   lost blade's or a jam's follows the command; this needs an offset estimate that follows
   the motion (roll free of the autopilot and fin lift known). The estimate is a mean roll
-  balance and lags the blade, so nothing is judged while the command jumps, and the zero-lift
-  offset is built from the inflow's slow part (:data:`~rudder_fd.chain.features.FLOW_TIME_S`).
+  balance and lags the blade, so nothing is judged while the command jumps; the inflow it is
+  compared with takes sway and heave by their slow part
+  (:data:`~rudder_fd.chain.features.FLOW_TIME_S`).
 
 A large offset far from the zero-lift one on a fin whose command has not travelled that
 far is a deflection at once (a 15 deg stuck offset in straight flight). Where the offset is
@@ -62,14 +63,15 @@ class ResolutionConfig:
         taken as the travel (s): the offset estimate is a mean roll balance, which lags the blade
     confirm_s : a hypothesis the offset estimate contradicts this long on end is dropped (s)
     follow_s, sweep_deg, follow_sigmas : a command that keeps moving (waves, a pitch loop at
-        work) settles the type too: over the last ``travel_span_s`` since the decision, at
-        least ``follow_s`` of ticks, the offset estimate is regressed on the fin's command
-        (its mean over ``settle_s``, the estimate's lag). A deflection keeps its offset (slope
-        0), a lost blade's or a jam's follows the command (slope -1, scaled by the nominal
-        lift slope's error). Once the command's standard deviation is at least ``sweep_deg``
-        and the slope lies ``follow_sigmas`` standard errors beyond -1/2 (the midpoint), the
-        side it lies on decides; the standard error counts one independent sample per
-        ``settle_s``
+        work) settles the type too: over the ticks since the decision where the command held
+        still (the last ``travel_span_s`` worth of them, at least ``follow_s``), the offset
+        estimate is regressed on the fin's angle, its command (the mean over ``settle_s``, the
+        estimate's lag) plus the inflow. A deflection keeps its offset (slope 0), a lost
+        blade's or a jam's follows the angle (slope -1, scaled by the nominal lift slope's
+        error). Once the angle's standard deviation is at least ``sweep_deg`` and the slope
+        lies ``follow_sigmas`` standard errors beyond -1/2 (the midpoint), the side it lies on
+        decides; the standard error counts one independent sample per ``settle_s``. Where the
+        inflow swings against the command the angle hardly moves, and the verdict stays open
     lost_blade_ratio, small_offset_deg : an apparent offset smaller than ``small_offset_deg``
         (deg; the sailfish210 lost blades of the development set showed 4-10 deg, its 15 deg
         deflections 11-19 deg)
@@ -117,7 +119,7 @@ class _Open:
     stuck_deg: float | None = None   # where a jam would hold the blade (deg)
     against: dict[FaultType, int] | None = None   # ticks on end the estimate contradicted each
     ticks: int = 0                   # decide() calls since the decision
-    track: deque | None = None       # (command mean, offset) pairs since the decision (deg)
+    track: deque | None = None       # (command mean + inflow, offset) pairs since the decision (deg)
 
 
 class TypeResolver:
@@ -148,11 +150,13 @@ class TypeResolver:
         self._settle = max(1, round(cfg.settle_s * rate_hz))
         self._rate = float(rate_hz)
         self._open: _Open | None = None
+        self._last: tuple[str, int, float | None] | None = None
         self._flow: list[float] | None = None
 
     def reset(self) -> None:
         self._commands.clear()
         self._open = None
+        self._last = None
         self._flow = None
 
     def observe(self, commands_deg: tuple[float, ...], flow_deg: tuple[float, ...] | None = None) -> None:
@@ -162,9 +166,8 @@ class TypeResolver:
             self._flow = [float(f) for f in flow_deg]
 
     def steady_flow(self, fin: str) -> float:
-        """The inflow angle at ``fin`` last observed (deg; 0 before any): the front end gives its
-        slow part (:data:`~rudder_fd.chain.features.FLOW_TIME_S`), the one a steady offset is
-        compared with."""
+        """The inflow angle at ``fin`` last observed (deg; 0 before any): the front end's, sway
+        and heave by their slow part (:data:`~rudder_fd.chain.features.FLOW_TIME_S`)."""
         return 0.0 if self._flow is None else self._flow[FINS.index(fin)]
 
     def tolerance(self, offset_deg: float) -> float:
@@ -191,10 +194,11 @@ class TypeResolver:
         return (offset_deg * zero_lift > 0
                 and abs(offset_deg) <= self.config.lost_blade_ratio * abs(zero_lift) + self.tolerance(offset_deg))
 
-    def decided_offset(self, fin: str) -> float | None:
-        """The offset estimate (deg) at the decision being resolved on ``fin``, or None."""
-        op = self._open
-        return None if op is None or op.fin != fin else op.offset0
+    def decided_offset(self, fin: str, sign: int) -> float | None:
+        """The offset estimate (deg) at the latest decision on ``fin`` and ``sign`` (kept after
+        :meth:`release`, until a decision on another fin or sign, or :meth:`reset`), or None."""
+        last = self._last
+        return None if last is None or last[:2] != (fin, sign) else last[2]
 
     @property
     def decided_at(self) -> float | None:
@@ -216,6 +220,7 @@ class TypeResolver:
         """
         op = self._open
         if op is None or (op.fin, op.sign) != (fin, sign):
+            self._last = (fin, sign, offset_deg)
             op = self._open = _Open(fin, sign, t, offset_deg, command_deg,
                                     self._initial(fin, offset_deg, command_deg, flow_deg, attack_before_deg),
                                     None if offset_deg is None else command_deg + offset_deg, {})
@@ -226,7 +231,7 @@ class TypeResolver:
             if op.track is None:
                 op.track = deque(maxlen=self._commands.maxlen)
             recent = [self._commands[-k][i] for k in range(1, self._settle + 1)]
-            op.track.append((sum(recent) / len(recent), offset_deg))
+            op.track.append((sum(recent) / len(recent) + self.steady_flow(fin), offset_deg))
         cands = op.candidates
         if len(cands) > 1:
             if self.has_current and blade_loaded:
@@ -243,20 +248,31 @@ class TypeResolver:
                 moved = self._held_travel(FINS.index(fin), op)
                 if moved is not None and op.offset0 is not None:
                     if abs(offset_deg - op.offset0) < abs(moved) / 2:      # the offset stayed: a stuck offset
-                        cands.intersection_update({FaultType.DEFLECTION})
+                        self._settle_on(cands, stays=True)
                     elif abs(offset_deg - (op.offset0 - moved)) < abs(moved) / 2:
-                        cands.discard(FaultType.DEFLECTION)                # it followed the command
+                        self._settle_on(cands, stays=False)                # it followed the command
                 follows = self._follows(op)
-                if follows is True:
-                    cands.discard(FaultType.DEFLECTION)
-                elif follows is False and len(cands) > 1:
-                    cands.intersection_update({FaultType.DEFLECTION})
+                if follows is not None:
+                    self._settle_on(cands, stays=not follows)
         order = (FaultType.JAM, FaultType.BLADE_OFF, FaultType.DEFLECTION)
         return tuple(c for c in order if c in cands) or (FaultType.DEFLECTION,)
 
+    @staticmethod
+    def _settle_on(cands: set[FaultType], *, stays: bool) -> None:
+        """Motion evidence on a verdict still open: the offset stayed (a stuck offset) or followed
+        the command (not one). It only narrows: once the verdict is down to one type, or where
+        the evidence points at a type no longer a candidate, nothing changes."""
+        if len(cands) < 2 or FaultType.DEFLECTION not in cands:
+            return
+        if stays:
+            cands.intersection_update({FaultType.DEFLECTION})
+        else:
+            cands.discard(FaultType.DEFLECTION)
+
     def _follows(self, op: _Open) -> bool | None:
-        """True: the offset estimate follows the fin's command (slope near -1); False: it stays
-        (slope near 0); None: not known yet (see :attr:`ResolutionConfig.follow_s`)."""
+        """True: the offset estimate follows the fin's angle (command plus inflow; slope near
+        -1); False: it stays (slope near 0); None: not known yet (see
+        :attr:`ResolutionConfig.follow_s`)."""
         cfg = self.config
         track = op.track
         n = 0 if track is None else len(track)

@@ -245,8 +245,7 @@ class CurrentFaultDetector:
                 continue
             # blade off: load current far below what the pair partner says this blade should carry
             known = 0.0 if known_offsets is None else float(known_offsets[i])
-            flow_i = 0.0 if flow is None else self._flow_weight[i] * float(flow[i])
-            blade = cmd + flow_i + known
+            blade = self.load_angle(i, cmd, flow) + known
             expected = self._gain[i] * v2 * abs(blade)
             quiet = math.isfinite(amps) and t >= self._quiet_from[i] - _EPS_S
             judged = quiet and math.isfinite(expected) and expected >= self._floor[i]
@@ -254,7 +253,7 @@ class CurrentFaultDetector:
                 judged = False
                 j = self.partners[i]
                 other, other_cmd = float(currents[j]), float(commands[j])
-                partner_blade = other_cmd + (0.0 if flow is None else self._flow_weight[j] * float(flow[j]))
+                partner_blade = self.load_angle(j, other_cmd, flow)
                 b = abs(other_cmd)
                 partner_ok = (math.isfinite(other) and t >= self._quiet_from[j] - _EPS_S
                               and other <= PARTNER_PEAK_MARGIN * self._peak[j]
@@ -312,6 +311,11 @@ class CurrentFaultDetector:
                 elif state is not None and state.type is FaultType.BLADE_OFF and ratio >= 2 * self.blade_off_ratio:
                     self._state[i] = None
         return tuple(self._state)
+
+    def load_angle(self, i: int, command: float, flow: Sequence[float] | None) -> float:
+        """The angle fin ``i``'s load follows (rad): its command plus the load model's fitted
+        ``flow_weight`` times its inflow angle (``flow``: (4,) rad, or None: 0)."""
+        return float(command) + (0.0 if flow is None else self._flow_weight[i] * float(flow[i]))
 
     def pair_evidence(self, fin: str) -> tuple[float, float, float, float] | None:
         """This tick's load evidence of ``fin`` from its pair partner: (measured load (A), the

@@ -234,7 +234,8 @@ class FeatureFrontEnd:
         if self._vw_mean is None:
             self._vw_mean = (v, w)
         else:
-            self._vw_mean = (self._vw_mean[0] + g * (v - self._vw_mean[0]), self._vw_mean[1] + g * (w - self._vw_mean[1]))
+            mv, mw = self._vw_mean
+            self._vw_mean = (mv + g * (v - mv), mw + g * (w - mw))
         v, w = self._vw_mean
         out = []
         for rx, ry, rz, tx, ty, tz in self._fins:

@@ -38,7 +38,7 @@ from rudder_fd.chain.resolution import BladeLoadEvidence, TypeResolver, Unloaded
 from rudder_fd.chain.synchronizer import Frame, Synchronizer
 from rudder_fd.chain.threshold import CHANNELS, ThresholdCalibration
 from rudder_fd.errors import ModelError
-from rudder_fd.fins import FINS, direction_of
+from rudder_fd.fins import FINS, direction_of, sign_of
 from rudder_fd.samples import Sample
 from rudder_fd.vehicle import DetectionVehicle
 
@@ -399,8 +399,7 @@ class Monitor:
         if pair is None or found.offset_deg is None:
             return self._blade.present
         measured, per_rad, floor, noise = pair
-        k = self._current.load_model.flow_weight[i]      # the inflow's weight in the load (fitted)
-        predicted = per_rad * abs(tf.commands[i] + k * tf.flow[i] + math.radians(found.offset_deg))
+        predicted = per_rad * abs(self._current.load_angle(i, tf.commands[i], tf.flow) + math.radians(found.offset_deg))
         return self._blade.update(found.fin, measured, predicted, floor, noise)
 
     def _current_event(self, t: float, tf: Any) -> FaultEvent | None:
@@ -416,8 +415,8 @@ class Monitor:
         if (latched is not None and FaultType.DEFLECTION in latched.candidates
                 and latched.offset_deg_est is not None):
             offset = latched.offset_deg_est
-            sign = 1 if direction_of(latched.fin, 1) == latched.direction else -1
-            decided = None if latched.resolved else self.resolver.decided_offset(latched.fin, sign)
+            decided = (None if latched.resolved or latched.direction is None else
+                       self.resolver.decided_offset(latched.fin, int(sign_of(latched.fin, latched.direction))))
             if decided is not None:
                 # open between a stuck offset and a lost blade: a stuck offset does not move, while
                 # the live estimate of a lost blade follows its command (its blade would then

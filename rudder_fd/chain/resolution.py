@@ -42,7 +42,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from rudder_fd.faults import FaultType
 from rudder_fd.fins import FINS
@@ -81,6 +81,10 @@ class ResolutionConfig:
         lift at a trim angle of a few degrees (the hull's and the other fins' downwash) is not
         known better than that. Larger offsets must match the zero-lift one within the
         tolerance, so a 15 deg stuck offset is a deflection at once
+
+    settle_s, follow_s, sweep_deg and follow_sigmas were chosen before measuring (settle_s from
+    the isolator's 1.5 s mean window plus the roll's response); the development set then ran
+    with them.
     """
 
     tolerance_deg: float = 2.5
@@ -119,7 +123,7 @@ class _Open:
     stuck_deg: float | None = None   # where a jam would hold the blade (deg)
     against: dict[FaultType, int] | None = None   # ticks on end the estimate contradicted each
     ticks: int = 0                   # decide() calls since the decision
-    track: deque | None = None       # (command mean + inflow, offset) pairs since the decision (deg)
+    track: deque = field(default_factory=deque)   # (command mean + inflow, offset) pairs since the decision (deg)
 
 
 class TypeResolver:
@@ -223,13 +227,12 @@ class TypeResolver:
             self._last = (fin, sign, offset_deg)
             op = self._open = _Open(fin, sign, t, offset_deg, command_deg,
                                     self._initial(fin, offset_deg, command_deg, flow_deg, attack_before_deg),
-                                    None if offset_deg is None else command_deg + offset_deg, {})
+                                    None if offset_deg is None else command_deg + offset_deg, {},
+                                    track=deque(maxlen=self._commands.maxlen))
         op.ticks += 1
         i = FINS.index(fin)
-        if offset_deg is not None and len(self._commands) >= self._settle and self._held_still(i):
-            # (not while the command jumps: the estimate lags it by more than the mean's window)
-            if op.track is None:
-                op.track = deque(maxlen=self._commands.maxlen)
+        still = self._held_still(i)     # not while the command jumps: the estimate lags it
+        if offset_deg is not None and len(self._commands) >= self._settle and still:
             recent = [self._commands[-k][i] for k in range(1, self._settle + 1)]
             op.track.append((sum(recent) / len(recent) + self.steady_flow(fin), offset_deg))
         cands = op.candidates
@@ -240,12 +243,12 @@ class TypeResolver:
                 # the estimate follows the blade: drop what it keeps contradicting
                 # (judged only where the command has held still: the estimate lags a moving blade)
                 tol = self.tolerance(offset_deg)
-                if self._held_still(FINS.index(fin)):
+                if still:
                     self._contradict(op, FaultType.BLADE_OFF,
                                      not self.fits_lost_blade(offset_deg, command_deg, flow_deg))
                     if op.stuck_deg is not None:
                         self._contradict(op, FaultType.JAM, abs(command_deg + offset_deg - op.stuck_deg) > tol)
-                moved = self._held_travel(FINS.index(fin), op)
+                moved = self._held_travel(i, op)
                 if moved is not None and op.offset0 is not None:
                     if abs(offset_deg - op.offset0) < abs(moved) / 2:      # the offset stayed: a stuck offset
                         self._settle_on(cands, stays=True)
@@ -275,7 +278,7 @@ class TypeResolver:
         :attr:`ResolutionConfig.follow_s`)."""
         cfg = self.config
         track = op.track
-        n = 0 if track is None else len(track)
+        n = len(track)
         if n < max(3, round(cfg.follow_s * self._rate)):
             return None
         xs = [c for c, _ in track]

@@ -48,7 +48,7 @@ model: $(STAMP)
 	    --out models/sailfish210.pt --epochs 500
 
 # The README's evaluation: development and locked test sets, four vehicle variants (about
-# 80 min on 2 cores, resumable); docs/evaluation.md is its output. `make evaluate-dev` tunes.
+# 65-80 min on 2 cores, resumable); docs/evaluation.md is its output. `make evaluate-dev` tunes.
 evaluate: $(STAMP)
 	$(VENV)/bin/rudder-fd evaluate --set dev --set locked --work build/eval --out docs
 

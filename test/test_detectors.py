@@ -357,3 +357,34 @@ def test_a_blade_unloaded_at_one_command_for_long_stays_unresolved():
     moved[120:, 3] = np.radians(20.0)                         # moved on, still unloaded: lost
     later = _run(CurrentFaultDetector(RATE, stall_a=2.5, load_model=MODEL, blade_long_s=8.0), cur, moved)
     assert later[119][3].resolved is False and later[-1][3].resolved is True
+
+
+def test_a_pair_commanded_apart_is_judged_by_the_load_model():
+    """A roll loop commands the pair apart (starboard 8 +- 3 deg, port a third of it): the pair test
+    does not apply, and the load model judges each clearly loaded blade."""
+    rng = np.random.default_rng(9)
+    n = 400
+    cmd = np.zeros((n, 4))
+    cmd[:, 3] = np.radians(8.0 + 3.0 * np.sin(np.arange(n) / 15.0))
+    cmd[:, 2] = cmd[:, 3] / 3.0
+    sound = IDLE + GAIN * 4.0 * np.abs(cmd) + rng.normal(0.0, 0.01, (n, 4))
+    det = CurrentFaultDetector(RATE, stall_a=2.5, load_model=MODEL, partners=(1, 0, 3, 2))
+    assert all(s == (None,) * 4 for s in _run(det, sound, cmd))
+    lost = sound.copy()
+    lost[:, 3] = IDLE + rng.normal(0.0, 0.01, n)              # starboard's blade gone
+    states = _run(CurrentFaultDetector(RATE, stall_a=2.5, load_model=MODEL, partners=(1, 0, 3, 2)), lost, cmd)
+    found = [s[3] for s in states if s[3] is not None]
+    assert found and found[-1].type is FaultType.BLADE_OFF and found[-1].resolved
+    assert all(s[2] is None for s in states)                  # port, sound, is never blade off
+    pair_only = CurrentFaultDetector(RATE, stall_a=2.5, load_model=MODEL, partners=(1, 0, 3, 2),
+                                     model_min_angle_deg=None)
+    assert all(s[3] is None for s in _run(pair_only, lost, cmd))
+    # while the inflow estimate swings (a hard manoeuvre; it lags the water) the model does not judge
+    swing = np.radians(2.0) * np.sin(np.arange(n) / 10.0)
+    det = CurrentFaultDetector(RATE, stall_a=2.5, load_model=MODEL, partners=(1, 0, 3, 2))
+    states = [det.update(k / RATE, lost[k], cmd[k], 2.0, [swing[k]] * 4) for k in range(n)]
+    assert all(s[3] is None for s in states)
+    assert not det._flow_steady(3)
+    steady = CurrentFaultDetector(RATE, stall_a=2.5, load_model=MODEL, partners=(1, 0, 3, 2))
+    states = [steady.update(k / RATE, lost[k], cmd[k], 2.0, [np.radians(1.0)] * 4) for k in range(n)]
+    assert states[-1][3] is not None and states[-1][3].resolved

@@ -43,6 +43,13 @@ JUDGED_AGE_HOLDS = 4.0
 a fast manoeuvre (a yaw oscillation after a lost rudder blade) most ticks are transients or
 beyond the pair test's angles, and the few judged ones between them still add up."""
 
+#: Where the pair test does not apply, the load model judges a blade only once the fin's inflow
+#: estimate has held within this many degrees (peak to peak) for this many seconds: the estimate's
+#: sway and heave are 5 s means (``FLOW_TIME_S``), so after a hard manoeuvre it lags the water by
+#: several degrees. Set from the inflow's time constant, not tuned.
+MODEL_STEADY_S = 5.0
+MODEL_STEADY_DEG = 2.0
+
 
 @dataclass(frozen=True, slots=True)
 class CurrentEvidence:
@@ -87,8 +94,10 @@ class CurrentFaultDetector:
       the partner's load is then scaled by their ratio, as a lift load is linear in it); and
       the partner must not be
       stalled itself (its current within the healthy peak) nor carry far more than its own
-      angle gives it (:data:`PARTNER_LOAD_MARGIN`: a deflected partner). Without a partner the load model's
-      ``c1 V^2 |alpha|`` is used. A tick only counts when the expected load is clearly
+      angle gives it (:data:`PARTNER_LOAD_MARGIN`: a deflected partner). Without a partner, or
+      where the partner cannot say, the load model's ``c1 V^2 |alpha|`` is used, there only for a
+      blade clearly loaded (``model_min_angle_deg``) at its command alone and with all its
+      inflow added, with the smaller of the two angles. A tick only counts when the expected load is clearly
       measurable: ``min_expected_sigmas`` times the current sensor's fitted noise. Ticks within ``transient_s`` of a command change larger than ``transient_deg`` are
       skipped (the start spike is there even without a blade, and the servo has not reached
       the command yet). Once detected, the finding stands until the judged ticks contradict it.
@@ -110,6 +119,8 @@ class CurrentFaultDetector:
     partners : per fin, its pair partner (from the fitted allocation), or None
     min_angle_deg, max_angle_share, partner_deg, partner_share, max_angle_ratio : where the pair
         test applies
+    model_min_angle_deg : where the pair test does not apply, the load model judges a blade at
+        this load angle or more (deg); None: only the pair test judges
     blade_span_deg, blade_long_s : the missing load must hold while the fin's command spans
         this much (deg; or :data:`SPAN_SHARE` of its largest angle if more): a blade stuck near
         zero angle of attack looks unloaded too, but only near that command. Held this long (s)
@@ -125,7 +136,7 @@ class CurrentFaultDetector:
                  partners: Sequence[int] | None = None, min_angle_deg: float = 3.0,
                  max_angle_share: float = 0.5, partner_deg: float = 1.0, partner_share: float = 0.2,
                  blade_span_deg: float = 3.0, blade_long_s: float = 8.0,
-                 max_angle_ratio: float = 1.5) -> None:
+                 max_angle_ratio: float = 1.5, model_min_angle_deg: float | None = 3.0) -> None:
         self.rate_hz = _positive('CurrentFaultDetector: rate_hz', rate_hz)
         self.partners = None if partners is None else [int(j) for j in partners]
         self.partner_min_angle_rad = math.radians(_positive('CurrentFaultDetector: min_angle_deg', min_angle_deg))
@@ -137,6 +148,9 @@ class CurrentFaultDetector:
         if not max_angle_ratio >= 1:
             raise ValueError(f'CurrentFaultDetector: max_angle_ratio must be >= 1, got {max_angle_ratio}')
         self.max_angle_ratio = float(max_angle_ratio)
+        self.model_min_angle_rad = (None if model_min_angle_deg is None else
+                                    math.radians(_positive('CurrentFaultDetector: model_min_angle_deg',
+                                                           model_min_angle_deg)))
         # a judged tick with at least this share of the expected load shows the blade is there
         self.blade_present_ratio = 0.6
         if not 0 < stall_fraction <= 1:
@@ -184,6 +198,7 @@ class CurrentFaultDetector:
         self._loaded_t = [-math.inf] * n         # last judged tick with the blade clearly loaded (s)
         self._pair: list[tuple[float, float] | None] = [None] * n   # (measured load, partner load per rad)
         self._last_t = -math.inf
+        self._flows: list[deque[tuple[float, float]]] = [deque() for _ in range(n)]   # (t, inflow (rad))
 
     @property
     def state(self) -> tuple[CurrentEvidence | None, ...]:
@@ -193,7 +208,8 @@ class CurrentFaultDetector:
     def update(self, t: float, currents: Sequence[float] | np.ndarray,
                commands: Sequence[float] | np.ndarray, speed_mps: float,
                flow: Sequence[float] | None = None,
-               known_offsets: Sequence[float] | None = None) -> tuple[CurrentEvidence | None, ...]:
+               known_offsets: Sequence[float] | None = None,
+               model_alone: bool = True) -> tuple[CurrentEvidence | None, ...]:
         """Push one tick.
 
         Parameters
@@ -206,6 +222,8 @@ class CurrentFaultDetector:
             enters a blade's load angle with the load model's fitted ``flow_weight``
         known_offsets : (4,) blade offsets (rad) of already diagnosed deflections: the blade then
             sits at command + offset, and a blade near zero lift is not a lost blade
+        model_alone : False: this tick only the pair test judges (the load model alone needs the
+            known offsets to be confirmed: not so for a fault latched before a restart of time)
 
         Returns
         -------
@@ -245,6 +263,10 @@ class CurrentFaultDetector:
                 continue
             # blade off: load current far below what the pair partner says this blade should carry
             known = 0.0 if known_offsets is None else float(known_offsets[i])
+            track = self._flows[i]
+            track.append((t, 0.0 if flow is None else float(flow[i])))
+            while track[0][0] < t - MODEL_STEADY_S - _EPS_S:
+                track.popleft()
             blade = self.load_angle(i, cmd, flow) + known
             expected = self._gain[i] * v2 * abs(blade)
             quiet = math.isfinite(amps) and t >= self._quiet_from[i] - _EPS_S
@@ -277,6 +299,16 @@ class CurrentFaultDetector:
                     if (close or alike) and own >= self._floor[i]:
                         expected = own
                         judged = True
+                if not judged and model_alone and self.model_min_angle_rad is not None and quiet:
+                    # no comparable partner (a roll loop commands the pair apart, or the partner
+                    # cannot say): the load model judges a blade clearly loaded whatever share of
+                    # the inflow its load follows (the fitted share is a compromise over flights)
+                    bare = cmd + known
+                    flowed = bare + (0.0 if flow is None else float(flow[i]))
+                    least = min(abs(bare), abs(flowed))
+                    if self._flow_steady(i) and bare * flowed > 0 and least >= self.model_min_angle_rad:
+                        expected = self._gain[i] * v2 * least
+                        judged = math.isfinite(expected) and expected >= self._floor[i]
             window = self._window[i]
             if not judged:
                 continue
@@ -311,6 +343,15 @@ class CurrentFaultDetector:
                 elif state is not None and state.type is FaultType.BLADE_OFF and ratio >= 2 * self.blade_off_ratio:
                     self._state[i] = None
         return tuple(self._state)
+
+    def _flow_steady(self, i: int) -> bool:
+        """Fin ``i``'s inflow estimate has held within :data:`MODEL_STEADY_DEG` for
+        :data:`MODEL_STEADY_S`: after a hard manoeuvre the estimate (its sway and heave are slow
+        means) lags the water, and the load model alone cannot judge the blade."""
+        track = self._flows[i]
+        flows = [f for _, f in track]
+        return (track[-1][0] - track[0][0] >= MODEL_STEADY_S - 1.5 / self.rate_hz
+                and max(flows) - min(flows) <= math.radians(MODEL_STEADY_DEG))
 
     def load_angle(self, i: int, command: float, flow: Sequence[float] | None) -> float:
         """The angle fin ``i``'s load follows (rad): its command plus the load model's fitted

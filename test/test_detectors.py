@@ -388,3 +388,32 @@ def test_a_pair_commanded_apart_is_judged_by_the_load_model():
     steady = CurrentFaultDetector(RATE, stall_a=2.5, load_model=MODEL, partners=(1, 0, 3, 2))
     states = [steady.update(k / RATE, lost[k], cmd[k], 2.0, [np.radians(1.0)] * 4) for k in range(n)]
     assert states[-1][3] is not None and states[-1][3].resolved
+
+
+def _zigzag_at_the_limit(n):
+    """The pair rests 2 s at +30 deg and sweeps to -10 deg and back at 20 deg/s, never resting
+    there: only the ticks at the limit are quiet enough to judge."""
+    k = np.arange(n) % 60
+    deg = np.where(k < 20, 30.0, np.where(k < 40, 30.0 - 2.0 * (k - 19), -10.0 + 2.0 * (k - 39)))
+    return np.radians(np.minimum(deg, 30.0))
+
+
+def test_a_sweep_between_rests_at_the_limit_shows_the_span():
+    rng = np.random.default_rng(10)
+    n = 400
+    cmd = np.zeros((n, 4))
+    cmd[:, 2] = cmd[:, 3] = _zigzag_at_the_limit(n)
+    cur = IDLE + GAIN * 4.0 * np.abs(cmd) + rng.normal(0.0, 0.01, (n, 4))
+    lost = cur.copy()
+    lost[:, 3] = IDLE + rng.normal(0.0, 0.01, n)
+    det = CurrentFaultDetector(RATE, stall_a=2.5, load_model=MODEL, partners=(1, 0, 3, 2))
+    states = _run(det, lost, cmd)
+    found = [s[3] for s in states if s[3] is not None]
+    # unloaded at the limit, and all through the sweeps while the partner carries: lost
+    assert found and found[-1].type is FaultType.BLADE_OFF and found[-1].resolved
+    # stuck where it makes no lift at the limit (an offset of -30 deg): loaded as soon as it moves
+    stuck = cur.copy()
+    stuck[:, 3] = IDLE + GAIN * 4.0 * np.abs(cmd[:, 3] - np.radians(30.0)) + rng.normal(0.0, 0.01, n)
+    det = CurrentFaultDetector(RATE, stall_a=2.5, load_model=MODEL, partners=(1, 0, 3, 2))
+    states = _run(det, stuck, cmd)
+    assert not any(s[3] is not None and s[3].resolved for s in states)

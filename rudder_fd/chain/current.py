@@ -309,6 +309,8 @@ class CurrentFaultDetector:
                     if self._flow_steady(i) and bare * flowed > 0 and least >= self.model_min_angle_rad:
                         expected = self._gain[i] * v2 * least
                         judged = math.isfinite(expected) and expected >= self._floor[i]
+            if not quiet and self._unloaded[i] is not None:
+                self._span_in_transient(i, amps, cmd, blade, currents, commands, flow)
             window = self._window[i]
             if not judged:
                 continue
@@ -343,6 +345,28 @@ class CurrentFaultDetector:
                 elif state is not None and state.type is FaultType.BLADE_OFF and ratio >= 2 * self.blade_off_ratio:
                     self._state[i] = None
         return tuple(self._state)
+
+    def _span_in_transient(self, i: int, amps: float, cmd: float, blade: float,
+                           currents: Sequence[float] | np.ndarray, commands: Sequence[float] | np.ndarray,
+                           flow: Sequence[float] | None) -> None:
+        """Widen fin ``i``'s unloaded run by this transient tick's command if the blade reads
+        unloaded against a clearly loaded pair partner moving with it (a zigzag at the fin limit
+        rests only at the limit: the judged ticks alone never see the span). It only widens a
+        run the judged ticks started, so it can resolve a finding, never start one; start
+        spikes only make a lost blade look loaded."""
+        if self.partners is None or not math.isfinite(amps):
+            return
+        j = self.partners[i]
+        other = float(currents[j])
+        partner_blade = self.load_angle(j, float(commands[j]), flow)
+        if not (math.isfinite(other) and blade * partner_blade > 0
+                and min(abs(blade), abs(partner_blade)) >= self.partner_min_angle_rad
+                and other <= PARTNER_PEAK_MARGIN * self._peak[j]):
+            return
+        own = (other - self._idle[j]) * abs(blade) / abs(partner_blade)
+        if own >= self._floor[i] and amps - self._idle[i] < self.blade_off_ratio * own:
+            run = self._unloaded[i]
+            run[1], run[2] = min(run[1], cmd), max(run[2], cmd)
 
     def _flow_steady(self, i: int) -> bool:
         """Fin ``i``'s inflow estimate has held within :data:`MODEL_STEADY_DEG` for

@@ -388,6 +388,11 @@ def test_a_pair_commanded_apart_is_judged_by_the_load_model():
     steady = CurrentFaultDetector(RATE, stall_a=2.5, load_model=MODEL, partners=(1, 0, 3, 2))
     states = [steady.update(k / RATE, lost[k], cmd[k], 2.0, [np.radians(1.0)] * 4) for k in range(n)]
     assert states[-1][3] is not None and states[-1][3].resolved
+    gap = [np.radians(1.0)] * 4
+    steady.update(n / RATE, lost[0], cmd[0], 2.0, [math.nan] * 4)     # an inflow the tick could not compute
+    assert not steady._flow_steady(3)
+    steady.update((n + 1) / RATE, lost[0], cmd[0], 2.0, gap)
+    assert not steady._flow_steady(3)                                  # not until it has held 5 s again
 
 
 def _zigzag_at_the_limit(n):

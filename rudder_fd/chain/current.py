@@ -375,6 +375,7 @@ class CurrentFaultDetector:
         track = self._flows[i]
         flows = [f for _, f in track]
         return (track[-1][0] - track[0][0] >= MODEL_STEADY_S - 1.5 / self.rate_hz
+                and all(math.isfinite(f) for f in flows)
                 and max(flows) - min(flows) <= math.radians(MODEL_STEADY_DEG))
 
     def load_angle(self, i: int, command: float, flow: Sequence[float] | None) -> float:

@@ -422,3 +422,30 @@ def test_a_sweep_between_rests_at_the_limit_shows_the_span():
     det = CurrentFaultDetector(RATE, stall_a=2.5, load_model=MODEL, partners=(1, 0, 3, 2))
     states = _run(det, stuck, cmd)
     assert not any(s[3] is not None and s[3].resolved for s in states)
+
+
+def test_the_load_model_alone_never_overrules_or_outguesses_the_pair():
+    n = 300
+    # commanded alike and both unloaded: the water cancels their angle, the pair test says so
+    cmd = np.zeros((n, 4))
+    cmd[:, 2:] = np.radians(5.0)
+    det = CurrentFaultDetector(RATE, stall_a=2.5, load_model=MODEL, partners=(1, 0, 3, 2))
+    assert all(s == (None,) * 4 for s in _run(det, np.full((n, 4), IDLE), cmd))
+    # commanded apart, starboard deflected -8 deg (known): its blade sits at zero lift at an 8 deg
+    # command, so unloaded is what a deflection gives too; not judged by the model alone
+    apart = np.zeros((n, 4))
+    apart[:, 3] = np.radians(8.0)
+    apart[:, 2] = np.radians(2.0)
+    cur = IDLE + GAIN * 4.0 * np.abs(apart)
+    cur[:, 3] = IDLE
+    known = [0.0, 0.0, 0.0, np.radians(-8.0)]
+    det = CurrentFaultDetector(RATE, stall_a=2.5, load_model=MODEL, partners=(1, 0, 3, 2))
+    states = [det.update(k / RATE, cur[k], apart[k], 2.0, None, known) for k in range(n)]
+    assert all(s[3] is None for s in states)
+    # without the offset the same blade is unloaded at 8 deg: a finding, unless the monitor says
+    # the load model must not judge alone (a fault re-checked after a restart of time)
+    det = CurrentFaultDetector(RATE, stall_a=2.5, load_model=MODEL, partners=(1, 0, 3, 2))
+    assert any(s[3] is not None for s in _run(det, cur, apart))
+    det = CurrentFaultDetector(RATE, stall_a=2.5, load_model=MODEL, partners=(1, 0, 3, 2))
+    states = [det.update(k / RATE, cur[k], apart[k], 2.0, None, None, model_alone=False) for k in range(n)]
+    assert all(s[3] is None for s in states)

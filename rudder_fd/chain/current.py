@@ -49,6 +49,8 @@ beyond the pair test's angles, and the few judged ones between them still add up
 #: several degrees. Set from the inflow's time constant, not tuned.
 MODEL_STEADY_S = 5.0
 MODEL_STEADY_DEG = 2.0
+#: A gap of this many seconds between ticks (stale inputs) starts the inflow's steadiness afresh.
+MODEL_GAP_S = 1.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -94,10 +96,13 @@ class CurrentFaultDetector:
       the partner's load is then scaled by their ratio, as a lift load is linear in it); and
       the partner must not be
       stalled itself (its current within the healthy peak) nor carry far more than its own
-      angle gives it (:data:`PARTNER_LOAD_MARGIN`: a deflected partner). Without a partner, or
-      where the partner cannot say, the load model's ``c1 V^2 |alpha|`` is used, there only for a
-      blade clearly loaded (``model_min_angle_deg``) at its command alone and with all its
-      inflow added, with the smaller of the two angles. A tick only counts when the expected load is clearly
+      angle gives it (:data:`PARTNER_LOAD_MARGIN`: a deflected partner). Without partners the
+      load model's ``c1 V^2 |alpha|`` is used. With partners, where the pair cannot be compared
+      (a roll loop commands it apart, or the partner cannot say), the load model judges the
+      blade alone, but only where it is loaded by ``model_min_angle_deg`` or more under every
+      reading of its angle (its command, with and without a known offset, with and without all
+      its inflow; the smallest sets the expected load) and the inflow estimate is steady
+      (:data:`MODEL_STEADY_S`). A tick only counts when the expected load is clearly
       measurable: ``min_expected_sigmas`` times the current sensor's fitted noise. Ticks within ``transient_s`` of a command change larger than ``transient_deg`` are
       skipped (the start spike is there even without a blade, and the servo has not reached
       the command yet). Once detected, the finding stands until the judged ticks contradict it.
@@ -119,8 +124,8 @@ class CurrentFaultDetector:
     partners : per fin, its pair partner (from the fitted allocation), or None
     min_angle_deg, max_angle_share, partner_deg, partner_share, max_angle_ratio : where the pair
         test applies
-    model_min_angle_deg : where the pair test does not apply, the load model judges a blade at
-        this load angle or more (deg); None: only the pair test judges
+    model_min_angle_deg : with partners, where the pair cannot be compared, the load model judges
+        a blade at this load angle or more (deg); None: there only the pair test judges
     blade_span_deg, blade_long_s : the missing load must hold while the fin's command spans
         this much (deg; or :data:`SPAN_SHARE` of its largest angle if more): a blade stuck near
         zero angle of attack looks unloaded too, but only near that command. Held this long (s)
@@ -244,6 +249,12 @@ class CurrentFaultDetector:
                 if prev is None or abs(cmd - prev) > self.transient_rad:
                     self._quiet_from[i] = t + self.transient_s
                 self._prev_cmd[i] = cmd
+            track = self._flows[i]
+            if track and t - track[-1][0] > MODEL_GAP_S:
+                track.clear()                         # ticks missing (stale inputs): start afresh
+            track.append((t, 0.0 if flow is None else float(flow[i])))
+            while track[0][0] < t - MODEL_STEADY_S - _EPS_S:
+                track.popleft()
             state = self._state[i]
             self._pair[i] = None
             # jam: stall current held
@@ -263,14 +274,11 @@ class CurrentFaultDetector:
                 continue
             # blade off: load current far below what the pair partner says this blade should carry
             known = 0.0 if known_offsets is None else float(known_offsets[i])
-            track = self._flows[i]
-            track.append((t, 0.0 if flow is None else float(flow[i])))
-            while track[0][0] < t - MODEL_STEADY_S - _EPS_S:
-                track.popleft()
             blade = self.load_angle(i, cmd, flow) + known
             expected = self._gain[i] * v2 * abs(blade)
             quiet = math.isfinite(amps) and t >= self._quiet_from[i] - _EPS_S
             judged = quiet and math.isfinite(expected) and expected >= self._floor[i]
+            compared = False                          # the pair test compared this blade
             if self.partners is not None:
                 judged = False
                 j = self.partners[i]
@@ -296,21 +304,23 @@ class CurrentFaultDetector:
                              and b <= self.partner_max_angle_rad)
                     own = (load_j if known == 0.0 and close
                            else load_j * abs(blade) / max(abs(partner_blade), 1e-3))
-                    if (close or alike) and own >= self._floor[i]:
+                    compared = close or alike
+                    if compared and own >= self._floor[i]:
                         expected = own
                         judged = True
-                if not judged and model_alone and self.model_min_angle_rad is not None and quiet:
+                if not compared and model_alone and self.model_min_angle_rad is not None and quiet:
                     # no comparable partner (a roll loop commands the pair apart, or the partner
                     # cannot say): the load model judges a blade clearly loaded whatever share of
                     # the inflow its load follows (the fitted share is a compromise over flights)
-                    bare = cmd + known
-                    flowed = bare + (0.0 if flow is None else float(flow[i]))
-                    least = min(abs(bare), abs(flowed))
-                    if self._flow_steady(i) and bare * flowed > 0 and least >= self.model_min_angle_rad:
+                    inflow = 0.0 if flow is None else float(flow[i])
+                    angles = [a + f for a in {cmd, cmd + known} for f in (0.0, inflow)]
+                    least = min(abs(a) for a in angles)
+                    if (self._flow_steady(i) and least >= self.model_min_angle_rad
+                            and (all(a > 0 for a in angles) or all(a < 0 for a in angles))):
                         expected = self._gain[i] * v2 * least
                         judged = math.isfinite(expected) and expected >= self._floor[i]
             if not quiet and self._unloaded[i] is not None:
-                self._span_in_transient(i, amps, cmd, blade, currents, commands, flow)
+                self._span_in_transient(i, amps, cmd, blade, currents, commands, flow, v2)
             window = self._window[i]
             if not judged:
                 continue
@@ -348,12 +358,14 @@ class CurrentFaultDetector:
 
     def _span_in_transient(self, i: int, amps: float, cmd: float, blade: float,
                            currents: Sequence[float] | np.ndarray, commands: Sequence[float] | np.ndarray,
-                           flow: Sequence[float] | None) -> None:
+                           flow: Sequence[float] | None, v2: float) -> None:
         """Widen fin ``i``'s unloaded run by this transient tick's command if the blade reads
         unloaded against a clearly loaded pair partner moving with it (a zigzag at the fin limit
         rests only at the limit: the judged ticks alone never see the span). It only widens a
-        run the judged ticks started, so it can resolve a finding, never start one; start
-        spikes only make a lost blade look loaded."""
+        run the judged ticks started, so it can resolve a finding, never start one. The partner
+        must qualify as in the pair test (not stalled, jammed or deflected, clear of stall), and
+        the blade must carry less than the current's measurability floor too: a blade stuck at
+        zero lift carries load as soon as its servo moves it on."""
         if self.partners is None or not math.isfinite(amps):
             return
         j = self.partners[i]
@@ -361,10 +373,15 @@ class CurrentFaultDetector:
         partner_blade = self.load_angle(j, float(commands[j]), flow)
         if not (math.isfinite(other) and blade * partner_blade > 0
                 and min(abs(blade), abs(partner_blade)) >= self.partner_min_angle_rad
-                and other <= PARTNER_PEAK_MARGIN * self._peak[j]):
+                and abs(float(commands[j])) <= self.partner_max_angle_rad
+                and other <= PARTNER_PEAK_MARGIN * self._peak[j]
+                and other - self._idle[j] <= (PARTNER_LOAD_MARGIN * self._gain[j] * v2 * abs(partner_blade)
+                                              + self._floor[j])
+                and (self._state[j] is None or self._state[j].type is not FaultType.JAM)):
             return
         own = (other - self._idle[j]) * abs(blade) / abs(partner_blade)
-        if own >= self._floor[i] and amps - self._idle[i] < self.blade_off_ratio * own:
+        load = amps - self._idle[i]
+        if own >= self._floor[i] and load < self.blade_off_ratio * own and load < self._floor[i]:
             run = self._unloaded[i]
             run[1], run[2] = min(run[1], cmd), max(run[2], cmd)
 

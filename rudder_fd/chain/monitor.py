@@ -423,9 +423,10 @@ class Monitor:
                 # always sit at zero lift, and the current could never tell)
                 offset = decided
             known[FINS.index(latched.fin)] = math.radians(offset)
-        # a fault latched before a restart of time is re-checked: its offset is not confirmed
+        # a fault latched before a restart of time is re-checked: its offset is not confirmed, and
+        # the load model alone must not judge a blade by it
         evidence = self._current.update(t, tf.currents, tf.commands, tf.speed, tf.flow, known,
-                                        model_alone=not self.latch.rechecking)
+                                        model_alone=not (self.latch.rechecking and known.any()))
         event = _most_severe(evidence)
         if event is None or event.type is not FaultType.BLADE_OFF:
             return event

@@ -46,10 +46,12 @@ beyond the pair test's angles, and the few judged ones between them still add up
 #: Where the pair test does not apply, the load model judges a blade only once the fin's inflow
 #: estimate has held within this many degrees (peak to peak) for this many seconds: the estimate's
 #: sway and heave are 5 s means (``FLOW_TIME_S``), so after a hard manoeuvre it lags the water by
-#: several degrees. Set from the inflow's time constant, not tuned.
+#: several degrees. Chosen, not tuned: the time is the inflow's time constant (s), the spread
+#: (deg) under the 3 deg a blade judged alone must be loaded by.
 MODEL_STEADY_S = 5.0
 MODEL_STEADY_DEG = 2.0
-#: A gap of this many seconds between ticks (stale inputs) starts the inflow's steadiness afresh.
+#: A gap of this many seconds between ticks (stale inputs; ten ticks at the 10 Hz monitor rate)
+#: starts the inflow's steadiness afresh. Chosen, not tuned.
 MODEL_GAP_S = 1.0
 
 
@@ -285,12 +287,8 @@ class CurrentFaultDetector:
                 other, other_cmd = float(currents[j]), float(commands[j])
                 partner_blade = self.load_angle(j, other_cmd, flow)
                 b = abs(other_cmd)
-                partner_ok = (math.isfinite(other) and t >= self._quiet_from[j] - _EPS_S
-                              and other <= PARTNER_PEAK_MARGIN * self._peak[j]
-                              and other - self._idle[j] <= (PARTNER_LOAD_MARGIN * self._gain[j] * v2
-                                                            * abs(partner_blade) + self._floor[j])
-                              and b >= self.partner_min_angle_rad
-                              and (self._state[j] is None or self._state[j].type is not FaultType.JAM))
+                partner_ok = (t >= self._quiet_from[j] - _EPS_S and b >= self.partner_min_angle_rad
+                              and self._partner_sound(j, other, partner_blade, v2))
                 if partner_ok and quiet:
                     load_j = other - self._idle[j]
                     self._pair[i] = (amps - self._idle[i], load_j / max(abs(partner_blade), 1e-3))
@@ -371,13 +369,9 @@ class CurrentFaultDetector:
         j = self.partners[i]
         other = float(currents[j])
         partner_blade = self.load_angle(j, float(commands[j]), flow)
-        if not (math.isfinite(other) and blade * partner_blade > 0
-                and min(abs(blade), abs(partner_blade)) >= self.partner_min_angle_rad
+        if not (blade * partner_blade > 0 and min(abs(blade), abs(partner_blade)) >= self.partner_min_angle_rad
                 and abs(float(commands[j])) <= self.partner_max_angle_rad
-                and other <= PARTNER_PEAK_MARGIN * self._peak[j]
-                and other - self._idle[j] <= (PARTNER_LOAD_MARGIN * self._gain[j] * v2 * abs(partner_blade)
-                                              + self._floor[j])
-                and (self._state[j] is None or self._state[j].type is not FaultType.JAM)):
+                and self._partner_sound(j, other, partner_blade, v2)):
             return
         own = (other - self._idle[j]) * abs(blade) / abs(partner_blade)
         load = amps - self._idle[i]
@@ -385,12 +379,22 @@ class CurrentFaultDetector:
             run = self._unloaded[i]
             run[1], run[2] = min(run[1], cmd), max(run[2], cmd)
 
+    def _partner_sound(self, j: int, amps: float, blade: float, v2: float) -> bool:
+        """Partner ``j`` (drawing ``amps`` at load angle ``blade``, rad) can be a blade's
+        reference: its current known, not stalled (within the healthy peak), not jammed, and
+        not carrying far more than its own angle gives it (a deflected partner)."""
+        return (math.isfinite(amps) and amps <= PARTNER_PEAK_MARGIN * self._peak[j]
+                and amps - self._idle[j] <= (PARTNER_LOAD_MARGIN * self._gain[j] * v2 * abs(blade)
+                                             + self._floor[j])
+                and (self._state[j] is None or self._state[j].type is not FaultType.JAM))
+
     def _flow_steady(self, i: int) -> bool:
         """Fin ``i``'s inflow estimate has held within :data:`MODEL_STEADY_DEG` for
         :data:`MODEL_STEADY_S`: after a hard manoeuvre the estimate (its sway and heave are slow
         means) lags the water, and the load model alone cannot judge the blade."""
         track = self._flows[i]
         flows = [f for _, f in track]
+        # the track holds the ticks of the last MODEL_STEADY_S: its span is one tick short of it
         return (track[-1][0] - track[0][0] >= MODEL_STEADY_S - 1.5 / self.rate_hz
                 and all(math.isfinite(f) for f in flows)
                 and max(flows) - min(flows) <= math.radians(MODEL_STEADY_DEG))

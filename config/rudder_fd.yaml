@@ -13,6 +13,8 @@
     hardware_id: "auv"
     # deflection rule: 'cusum' (ours) or 'persistence' (the paper's 5 s window) (one of: cusum, persistence)
     detector: "cusum"
+    # with 'cusum', also alarm on a weak, lasting roll residual (its 20 s mean beyond the model's calibrated level): a small fin offset that a roll-holding autopilot mostly cancels; a model trained without the level (older) runs the CUSUM alone
+    shift_detector: true
     # frames of the AHRS and DVL messages: 'auto' (REP-103 unless the frame id ends in _ned / _frd), 'rep103' or 'ned' (one of: auto, rep103, ned)
     frame: "auto"
     # AHRS input (sensor_msgs/msg/Imu); relative names resolve in the node's namespace

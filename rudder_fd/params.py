@@ -120,6 +120,9 @@ SPECS: Final[tuple[ParamSpec, ...]] = (
     ParamSpec('hardware_id', 'auv', 'hardware_id of the published diagnostic statuses', read_only=False),
     ParamSpec('detector', 'cusum', "deflection rule: 'cusum' (ours) or 'persistence' (the paper's 5 s window)",
               choices=('cusum', 'persistence')),
+    ParamSpec('shift_detector', True, "with 'cusum', also alarm on a weak, lasting roll residual (its 20 s mean "
+              "beyond the model's calibrated level): a small fin offset that a roll-holding autopilot mostly "
+              'cancels; a model trained without the level (older) runs the CUSUM alone'),
     ParamSpec('frame', 'auto', "frames of the AHRS and DVL messages: 'auto' (REP-103 unless the frame id ends "
               "in _ned / _frd), 'rep103' or 'ned'", choices=FRAMES),
     ParamSpec('ahrs_topic', 'ahrs/imu', 'AHRS input (sensor_msgs/msg/Imu); relative names resolve in the '
@@ -302,7 +305,7 @@ def monitor_config(settings: NodeSettings, **changes: Any):
     from rudder_fd.chain.monitor import MonitorConfig
 
     v = settings.values
-    values = dict(detector=v['detector'], clear_s=v['clear_s'], jam_hold_s=v['jam_hold_s'],
+    values = dict(detector=v['detector'], shift_detector=v['shift_detector'], clear_s=v['clear_s'], jam_hold_s=v['jam_hold_s'],
                   blade_off_hold_s=v['blade_off_hold_s'],
                   isolation=IsolationConfig(window_s=v['isolation_window_s']),
                   timeouts_s=settings.timeouts(), inputs=input_options(settings).inputs)

@@ -221,7 +221,9 @@ def calibrate_thresholds(model: Any, segments: Sequence[Segment], rate_hz: float
     base, relative = fit_growth(res - np.asarray(calib.mean), activity)
     calib = dataclasses.replace(calib, relative=relative, base=base)
     second = _residuals(model, calib, segments, rate_hz, window, kappa_out)
-    cusum = calibrate_cusum([(r - np.asarray(calib.mean)) / th for r, th, _ in second])
+    z = [(r - np.asarray(calib.mean)) / th for r, th, _ in second]
+    cusum = calibrate_cusum(z)
+    cusum['shift'] = calibrate_shift(z, SHIFT_WINDOW_S, rate_hz, z_clip=cusum['z_clip'])
     return calib, cusum, res
 
 
@@ -250,6 +252,40 @@ def calibrate_cusum(z_segments: Sequence[np.ndarray], *, drift: float = 0.5, z_c
     return {'h': [float(v) for v in h], 'drift': drift, 'z_clip': z_clip,
             'healthy_peak': [float(v) for v in peak],
             'margin': CUSUM_MARGIN, 'channels': list(CHANNELS)}
+
+
+SHIFT_WINDOW_S = 20.0
+"""Window of the slow shift detector (s). Chosen, not tuned: several wave periods (5-12 s) and
+the settling of an autopilot's integrators, and well inside the held-out stretches (60 s)."""
+
+SHIFT_FLOOR = 0.5
+"""Lowest shift level (thresholds): held-out data too calm or too short cannot set it lower."""
+
+
+def calibrate_shift(z_segments: Sequence[np.ndarray], window_s: float, rate_hz: float, *, z_clip: float = 8.0,
+                    floor: float = SHIFT_FLOOR) -> dict[str, Any]:
+    """Alarm level of the :class:`~rudder_fd.chain.detectors.ShiftDetector`, per channel.
+
+    As for the CUSUM: the detector's statistic (the mean of ``window`` clipped ticks) over
+    every held-out segment, and ``level_c = max(floor, CUSUM_MARGIN * largest |mean| of channel c)``.
+    Segments shorter than the window say nothing; with none long enough the detector is off
+    (``level`` None).
+    """
+    window = max(1, round(window_s * rate_hz))
+    peak = np.zeros(4)
+    seen = False
+    for seg in z_segments:
+        z = np.clip(np.asarray(seg, dtype=float), -z_clip, z_clip)
+        z = z[np.all(np.isfinite(z), axis=1)]
+        if len(z) < window:
+            continue
+        seen = True
+        c = np.cumsum(np.vstack([np.zeros((1, z.shape[1])), z]), axis=0)
+        means = (c[window:] - c[:-window]) / window
+        peak = np.maximum(peak, np.max(np.abs(means), axis=0))
+    level = [float(v) for v in np.maximum(floor, CUSUM_MARGIN * peak)] if seen else None
+    return {'window_s': float(window_s), 'level': level, 'healthy_peak': [float(v) for v in peak],
+            'margin': CUSUM_MARGIN, 'floor': floor}
 
 
 class _TickView:

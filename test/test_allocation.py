@@ -183,3 +183,25 @@ def test_the_isolator_keeps_each_fins_angle_of_attack_before_the_alarm():
     np.testing.assert_allclose(iso.attack_before, base + flow)
     iso.release()
     assert iso.attack_before is None
+
+
+def test_a_slow_alarm_takes_its_baseline_from_before_the_shift_window():
+    """A slow (shift) alarm comes up to its window after the fault: ``isolate(gap_s)`` ends the
+    baseline that long before the alarm, so it is the trim before the fault, not the fault's."""
+    basis = moment_basis(D)
+    alloc = fit_allocation(_commands(np.linalg.pinv(basis), roll=True), D, controls_roll=True)
+    before, during = np.radians([2.0, 1.0, -1.0, 0.5]), np.radians([-1.0, 3.0, -4.0, 2.5])
+    seen = {}
+    for gap_s in (None, 20.0):
+        iso = Isolator(dataclasses.replace(VEHICLE, controls_roll=True), alloc, 10.0, IsolationConfig())
+        for _ in range(200):
+            iso.observe(np.zeros(4), 0.0, 2.0, before, 0.0)
+        for _ in range(150):                            # 15 s of the fault's compensation before the alarm
+            iso.observe(np.zeros(4), 0.0, 2.0, during, 0.0)
+        iso.observe(np.array([0.0, 1.0, 0.0, 0.0]), 0.0, 2.0, during, 0.0)
+        iso.isolate(gap_s)
+        seen[gap_s] = iso._base_attack, iso.attack_before
+    np.testing.assert_allclose(seen[None][0], during)   # 2 s back: inside the fault
+    np.testing.assert_allclose(seen[None][1], during)
+    np.testing.assert_allclose(seen[20.0][0], before)
+    assert seen[20.0][1] is None      # the fault began somewhere in the window: no angle "before" it

@@ -10,7 +10,7 @@ import pytest
 
 from rudder_fd.chain.current import CurrentFaultDetector
 from rudder_fd.chain.current_model import CurrentLoadModel, fit_current_model, transient_mask
-from rudder_fd.chain.detectors import CusumDetector, PersistenceDetector
+from rudder_fd.chain.detectors import CusumDetector, PersistenceDetector, ShiftDetector
 from rudder_fd.chain.diagnosis import FaultType
 from rudder_fd.fins import FINS
 
@@ -98,6 +98,53 @@ def test_cusum_validates():
         CusumDetector(h=8.0, cap=4.0)
     with pytest.raises(ValueError, match='expected 4 values'):
         CusumDetector().update([0.0])
+
+
+# -- shift (the CUSUM's slow companion) ---------------------------------------------------------
+
+@pytest.mark.parametrize('z', [0.8, 1.2, -1.4, 3.0])
+def test_shift_step_delay_is_the_window_share_the_level_needs(z):
+    """A step of z from a zero mean alarms after ceil(window * level / |z|) ticks, with its sign."""
+    det = ShiftDetector(200, [0.7])
+    for _ in range(200):
+        assert not det.update([0.0])[0].alarm
+    k = next(k for k in range(1, 1000) if det.update([z])[0].alarm)
+    assert k - math.ceil(200 * 0.7 / abs(z) - 1e-9) in (0, 1)     # the float sum may land a hair short
+    assert det.update([z])[0].sign == (1 if z > 0 else -1)
+
+
+def test_shift_sees_what_the_cusum_lets_pass_and_stays_quiet_on_noise():
+    """A lasting shift of 1.3 thresholds (under the CUSUM's 1 + drift) alarms; an hour of noise does not."""
+    rng = np.random.default_rng(7)
+    cusum, shift = CusumDetector(channels=1), ShiftDetector(200, [0.7])
+    z = 1.3 + rng.normal(0.0, 0.1, size=3000)
+    assert not any(cusum.update([v])[0].alarm for v in z)
+    assert sum(shift.update([v])[0].alarm for v in z) == 3000 - 199      # from the first full window on
+    shift.reset()
+    noise = rng.normal(0.0, 1.0 / 1.96, size=36_000)
+    assert not any(shift.update([v])[0].alarm for v in noise)
+    assert abs(shift.mean[0] - np.mean(noise[-200:])) < 1e-9
+
+
+def test_shift_needs_a_full_window_clips_spikes_and_skips_missing_values():
+    det = ShiftDetector(10, [0.5, math.inf], z_clip=4.0)
+    for _ in range(9):
+        assert not det.update([3.0, 3.0])[0].alarm          # window not full yet
+        assert math.isnan(det.mean[0])
+    det.update([float('nan'), 3.0])                          # not counted
+    assert math.isnan(det.mean[0]) and not det.update([3.0, 3.0])[1].alarm   # inf level: off
+    assert det.mean[0] == pytest.approx(3.0)
+    det.reset()
+    for _ in range(10):
+        out = det.update([0.0, 0.0])
+    out = det.update([1000.0, 0.0])                          # clipped to 4: mean 0.4 < 0.5
+    assert not out[0].alarm and det.mean[0] == pytest.approx(0.4)
+    with pytest.raises(ValueError, match='window'):
+        ShiftDetector(0, [1.0])
+    with pytest.raises(ValueError, match='level'):
+        ShiftDetector(10, [0.0])
+    with pytest.raises(ValueError, match='expected 2 values'):
+        det.update([0.0])
 
 
 # -- rudder current ---------------------------------------------------------------------------

@@ -262,6 +262,49 @@ def test_training_fits_how_the_yaw_band_grows_with_the_manoeuvre(trained):
         assert (s0 > 0) == (s1 > 0) and s0 <= sigma * 1.5             # a base only with a growth
 
 
+def test_shift_levels_are_the_largest_held_out_mean_with_margin():
+    """calibrate_shift: the largest |mean| of a full window (clipped ticks) per channel, times the
+    CUSUM margin, floored; segments shorter than the window say nothing; none: off."""
+    from rudder_fd import training
+
+    seg = np.zeros((300, 4))
+    seg[100:150, 1] = 0.5                 # 50 ticks of 0.5 on roll: a 100-tick mean of 0.25
+    seg[200, 3] = 100.0                   # one spike on yaw rate, clipped to 8: a mean of 0.08
+    seg[:, 0] = -2.0                      # pitch shifted all along
+    short = np.full((99, 4), 5.0)         # shorter than the window
+    cal = training.calibrate_shift([seg, short], 10.0, 10.0, z_clip=8.0, floor=0.1)
+    np.testing.assert_allclose(cal['healthy_peak'], [2.0, 0.25, 0.0, 0.08])
+    np.testing.assert_allclose(cal['level'], [3.0, 0.375, 0.1, 0.12])
+    assert cal['window_s'] == 10.0 and cal['margin'] == training.CUSUM_MARGIN
+    assert training.calibrate_shift([short], 10.0, 10.0)['level'] is None
+
+
+def test_the_model_s_shift_level_turns_the_slow_roll_alarm_on(trained):
+    """A trained model carries the shift calibration; a lasting roll shift under the CUSUM's
+    allowance alarms through it alone, and not without it."""
+    from rudder_fd.analysis import load_monitor_model
+    from rudder_fd.chain.monitor import I_ROLL, DeflectionAlarm, MonitorConfig
+
+    model, _ = load_monitor_model(trained / 'model.pt')
+    cal = model.metadata['cusum']
+    shift = cal['shift']
+    assert shift['window_s'] == 20.0 and len(shift['level']) == 4 and min(shift['level']) >= 0.5
+    z = np.zeros(4)
+    z[I_ROLL] = 1.4 * shift['level'][I_ROLL]
+    assert z[I_ROLL] < 1.0 + cal['drift'] or cal['h'][I_ROLL] > 1e3      # the CUSUM lets it pass
+    for on in (True, False):
+        alarm = DeflectionAlarm(MonitorConfig(shift_detector=on), cal)
+        out = [alarm.update(z) for _ in range(400)]
+        assert any(o[I_ROLL] for o in out) is on
+        assert (alarm.shift_ticks > 0) is on
+        if on:       # the fault began up to the window before the shift alarm's first tick
+            assert alarm.fault_window_s(10.0) == pytest.approx(20.0 + alarm.shift_ticks / 10.0)
+        assert not any(o[i] for o in out for i in (0, 2, 3))     # roll only
+    older = {k: v for k, v in cal.items() if k != 'shift'}      # a model from before: the CUSUM alone
+    alarm = DeflectionAlarm(MonitorConfig(), older)
+    assert not any(alarm.update(z)[I_ROLL] for _ in range(400)) and alarm.shift_window_s is None
+
+
 def test_held_out_data_is_the_tail_of_every_block_not_of_the_bag():
     """holdout_blocks: 300 s blocks; a short remainder joins the block before; nothing lost or repeated."""
     from rudder_fd import training

@@ -4,6 +4,8 @@
   its residual stays outside the adaptive threshold for most of a 5 s window;
 * :class:`CusumDetector` -- a two-sided CUSUM on threshold-normalized residuals, our faster
   alternative to the 5 s window;
+* :class:`ShiftDetector` -- the CUSUM's slow companion: the mean normalized residual over a
+  long window, for a weak shift that lasts (a small offset an autopilot mostly cancels);
 * the rudder-current rules (jam, blade off) are :mod:`rudder_fd.chain.current`, the healthy
   current model they use :mod:`rudder_fd.chain.current_model`.
 
@@ -200,6 +202,76 @@ class CusumDetector:
                 out.append(CusumOutput(True, 1))
             elif down:
                 out.append(CusumOutput(True, -1))
+            else:
+                out.append(CusumOutput(False, 0))
+        return tuple(out)
+
+
+class ShiftDetector:
+    """Moving mean of threshold-normalized residuals over ``window`` ticks, per channel.
+
+    The CUSUM lets every tick within ``1 + drift`` thresholds pass, so a residual shifted by
+    less than that never alarms however long it lasts; a small fin offset that an autopilot
+    holding roll mostly cancels leaves just such a shift (about 1.5-2 thresholds on the roll
+    channel for 5 deg). The mean over a long window sees it: the wave band and the manoeuvres'
+    transients average out, a fault's shift does not. A channel alarms while the window is full
+    and ``|mean| >= level``; its sign is the mean's.
+
+    * Delay: a step of ``z`` from a zero mean alarms after ``ceil(window * level / |z|)`` ticks.
+    * Spikes: ``z`` is clipped to ``[-z_clip, z_clip]``, so one tick moves the mean by at most
+      ``z_clip / window``.
+    * Missing data: a non-finite ``z`` is not counted (the window holds the last ``window``
+      finite values).
+
+    Parameters
+    ----------
+    window : ticks averaged, >= 1
+    level : (channels,) alarm level per channel (in thresholds), > 0; ``inf`` turns a channel off
+    z_clip : clip of ``|z|`` per tick, > 0
+    """
+
+    def __init__(self, window: int, level: Sequence[float], z_clip: float = 8.0) -> None:
+        if int(window) < 1:
+            raise ValueError(f'ShiftDetector: window must be >= 1 tick, got {window}')
+        self.level = tuple(float(v) for v in level)
+        if not self.level or not all(v > 0 for v in self.level):
+            raise ValueError(f'ShiftDetector: every level must be > 0, got {list(level)}')
+        self.window = int(window)
+        self.z_clip = _positive('ShiftDetector: z_clip', z_clip)
+        self.reset()
+
+    def reset(self) -> None:
+        """Empty every window."""
+        n = len(self.level)
+        self._values: list[list[float]] = [[0.0] * self.window for _ in range(n)]
+        self._count = [0] * n
+        self._sum = [0.0] * n
+
+    @property
+    def mean(self) -> tuple[float, ...]:
+        """Mean over each channel's window (NaN until the window is full)."""
+        return tuple(s / self.window if c >= self.window else math.nan
+                     for s, c in zip(self._sum, self._count))
+
+    def update(self, z: Sequence[float] | np.ndarray) -> tuple[CusumOutput, ...]:
+        """Push one tick of ``(residual - mean) / threshold`` (channels,); alarm and sign per channel."""
+        if len(z) != len(self.level):
+            raise ValueError(f'ShiftDetector.update: expected {len(self.level)} values, got {len(z)}')
+        out = []
+        clip = self.z_clip
+        for c, level in enumerate(self.level):
+            v = float(z[c])
+            if math.isfinite(v):
+                v = clip if v > clip else (-clip if v < -clip else v)
+                slot = self._count[c] % self.window
+                self._sum[c] += v - self._values[c][slot]
+                self._values[c][slot] = v
+                self._count[c] += 1
+                if self._count[c] % (64 * self.window) == 0:
+                    self._sum[c] = math.fsum(self._values[c])      # no drift from long float sums
+            mean = self._sum[c] / self.window
+            if self._count[c] >= self.window and abs(mean) >= level:
+                out.append(CusumOutput(True, 1 if mean > 0 else -1))
             else:
                 out.append(CusumOutput(False, 0))
         return tuple(out)

@@ -304,6 +304,7 @@ class Isolator:
         self._flow: deque[np.ndarray] = deque(maxlen=self._cmd.maxlen)
         self._roll_row = allocation.basis[0] / max(float(np.linalg.norm(allocation.basis[0])), 1e-12)
         self._gap = round(cfg.baseline_gap_s * rate_hz)
+        self._rate_hz = float(rate_hz)
         self._base_n = max(1, round(cfg.baseline_window_s * rate_hz))
         self._max_ticks = max(n + 1, round(cfg.decide_within_s * rate_hz))
         self._saturated_rad = math.radians(max(0.0, vehicle.fins.max_deg - cfg.saturation_margin_deg))
@@ -328,13 +329,18 @@ class Isolator:
         self._choice: tuple[str, int] | None = None
         self._base: np.ndarray | None = None
         self._base_attack: np.ndarray | None = None
+        self._long_gap = False
         self._base_roll = (math.nan, math.nan, math.nan)
 
     @property
     def attack_before(self) -> np.ndarray | None:
         """(4,) each fin's angle of attack (rad; command plus inflow) over the pre-alarm window this
-        decision compares with, or None (no baseline yet)."""
-        return None if self._base_attack is None else self._base_attack.copy()
+        decision compares with, or None: no baseline yet, or one a slow alarm's window back (the
+        fault began somewhere in that window, so the fins' angles there say nothing of the
+        angle the fault started from)."""
+        if self._base_attack is None or self._long_gap:
+            return None
+        return self._base_attack.copy()
 
     def observe(self, z: np.ndarray, roll_residual: float, speed: float, commands: np.ndarray,
                 roll: float = math.nan, flow: np.ndarray | None = None) -> None:
@@ -370,21 +376,32 @@ class Isolator:
             return None
         return sign * math.degrees(max(0.0, command_amplitude))
 
-    def isolate(self) -> Candidate | None:
-        """Call on every alarm tick (after :meth:`observe`); None until decided."""
+    def isolate(self, gap_s: float | None = None) -> Candidate | None:
+        """Call on every alarm tick (after :meth:`observe`); None until decided.
+
+        ``gap_s``: where only a slow detector alarms, the fault began up to that long ago (s).
+        A decision then ends its baseline that long back instead of ``baseline_gap_s``; one
+        still open that a prompt alarm started on the short gap starts over so (the prompt
+        alarm has dropped: its baseline may lie inside the fault). Where the command history
+        does not reach that far back, nothing is decided: the residual signs alone do not say
+        which fin where roll is held.
+        """
         cfg = self.config
         if self._choice is not None:
             fin, sign = self._choice
             return Candidate(fin, sign, self._offset(fin, sign, self._amplitude(fin, sign)))
+        if gap_s is not None and self._ticks > 0 and not self._long_gap:
+            self.release()        # only the slow alarm holds it up now: start over on the long gap
         if self._ticks == 0 and self._since_saturated < self._settle:
             return None           # a saturated autopilot: wait for it to fly in its linear range again
         if self._ticks == 0:
-            self._base = self._baseline()
+            self._long_gap = gap_s is not None
+            self._base = self._baseline(self._gap if gap_s is None else round(gap_s * self._rate_hz))
         self._ticks += 1
         if self._ticks > self._max_ticks:
             self.release()        # nothing isolated from this alarm: start over with a fresh baseline
             return None
-        if self._ticks < self._z.maxlen:
+        if self._ticks < self._z.maxlen or (self._long_gap and self._base is None):
             return None
         if self._since_saturated < self._settle or not self._steady():
             return None           # a manoeuvre: the evidence must outlast it
@@ -431,15 +448,15 @@ class Isolator:
         self._choice = (fin, sign)
         return Candidate(fin, sign, offset)
 
-    def _baseline(self) -> np.ndarray | None:
-        """Mean command of the latest quasi-steady window ending ``baseline_gap_s`` or more ago, or None.
+    def _baseline(self, gap: int) -> np.ndarray | None:
+        """Mean command of the latest quasi-steady window ending ``gap`` ticks or more ago, or None.
 
         Also keeps that window's roll angle (mean and spread) and roll-demand spread, the
         reference of :meth:`_held_roll_sign`, and the fins' angles of attack (:attr:`attack_before`).
         """
         cmds = np.array(self._cmd)
         rolls = np.array(self._roll_angle)
-        end = len(cmds) - self._gap
+        end = len(cmds) - gap
         limit = 2.0 * self._steady_rad
         while end - self._base_n >= 0:
             window = cmds[end - self._base_n:end]

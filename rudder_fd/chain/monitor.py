@@ -5,7 +5,8 @@
 * :class:`~rudder_fd.chain.synchronizer.Synchronizer` -- latest-value hold onto the monitor rate;
 * :class:`~rudder_fd.chain.features.FeatureFrontEnd` -- causal SVD denoising and regressors;
 * :class:`~rudder_fd.chain.residuals.ResidualEngine` -- predictor, residuals, adaptive threshold;
-* :class:`DeflectionAlarm` -- CUSUM (or the paper's persistence rule) on residual / threshold;
+* :class:`DeflectionAlarm` -- CUSUM and its slow shift companion (or the paper's persistence
+  rule) on residual / threshold;
 * :class:`~rudder_fd.chain.isolation.Isolator` -- fin and direction;
 * :class:`~rudder_fd.chain.detectors.CurrentFaultDetector` -- jam and blade off;
 * :class:`~rudder_fd.chain.diagnosis.DiagnosisLatch` -- the latched verdict.
@@ -29,7 +30,7 @@ import numpy as np
 from rudder_fd.chain.allocation import Allocation
 from rudder_fd.chain.current import CurrentFaultDetector
 from rudder_fd.chain.current_model import CurrentLoadModel
-from rudder_fd.chain.detectors import CusumDetector, PersistenceDetector
+from rudder_fd.chain.detectors import CusumDetector, PersistenceDetector, ShiftDetector
 from rudder_fd.chain.diagnosis import ACTION, LEVEL_OF, SEVERITY, DiagnosisLatch, FaultEvent, FaultLevel, FaultType
 from rudder_fd.chain.features import FeatureFrontEnd
 from rudder_fd.chain.isolation import IsolationConfig, Isolator
@@ -45,6 +46,11 @@ from rudder_fd.vehicle import DetectionVehicle
 I_PITCH, I_ROLL, I_YAW_ACC, I_YAW_RATE = range(4)
 DEFLECTION_CHANNELS = (I_PITCH, I_ROLL, I_YAW_RATE)
 """Channels whose alarm starts isolation (yaw acceleration is too noisy on its own)."""
+SHIFT_CHANNELS = (I_ROLL,)
+"""Channels the slow shift detector alarms on. Roll only: every single-fin offset rolls the
+vehicle, and where the autopilot holds roll a small offset leaves just a weak lasting roll
+shift; on pitch and yaw the mean residual drifts as far as that in long healthy manoeuvres
+(development set: 18 such 20 s episodes of yaw rate in one healthy hour)."""
 _NAN4 = np.full(4, np.nan)
 _NAN4.flags.writeable = False
 
@@ -76,6 +82,8 @@ class MonitorConfig:
     rate_hz : monitor rate (Hz)
     detector : deflection rule
     cusum_drift, cusum_h : CUSUM allowance and alarm level; None: the model's calibrated ones
+    shift_detector : with the CUSUM, also alarm on a weak lasting shift (the mean residual over
+        the model's shift window beyond its calibrated level); off for models without one
     persistence_window_s, persistence_fraction : the paper's rule
     yaw_rate_window_s : the T of Eq. 21 (s)
     sensitivity_period_s : how often the threshold's sensor term is recomputed (s)
@@ -90,6 +98,7 @@ class MonitorConfig:
     detector: DetectorKind = DetectorKind.CUSUM
     cusum_drift: float = 0.5
     cusum_h: float | None = None
+    shift_detector: bool = True
     persistence_window_s: float = 5.0
     persistence_fraction: float = 0.8
     yaw_rate_window_s: float = 2.0
@@ -164,16 +173,28 @@ class TickRecord:
 
 
 class DeflectionAlarm:
-    """Residual / threshold in, one alarm flag per channel out: CUSUM per channel or persistence.
+    """Residual / threshold in, one alarm flag per channel out: CUSUM per channel (with the slow
+    :class:`~rudder_fd.chain.detectors.ShiftDetector` beside it) or persistence.
 
     Parameters
     ----------
     config : the monitor settings (detector kind, CUSUM drift and level, persistence rule)
-    calibration : the model's CUSUM calibration (``metadata['cusum']``), needed for CUSUM
-        unless ``config.cusum_h`` is given
+    calibration : the model's CUSUM calibration (``metadata['cusum']``, its shift level under
+        ``'shift'``), needed for CUSUM unless ``config.cusum_h`` is given
+
+    Attributes
+    ----------
+    prompt : after :meth:`update`, the CUSUM (or persistence rule) alarms on a deflection channel
+    shift_ticks : after :meth:`update`, for how many ticks on end the shift detector has
+        alarmed (on :data:`SHIFT_CHANNELS`; 0: it does not now)
+    shift_window_s : the shift detector's window (s), or None without one
     """
 
     def __init__(self, config: MonitorConfig, calibration: dict[str, Any] | None) -> None:
+        self._shift: ShiftDetector | None = None
+        self.shift_window_s: float | None = None
+        self.shift_ticks = 0
+        self.prompt = False
         if config.detector is DetectorKind.CUSUM:
             if config.cusum_h is None and not calibration:
                 raise ModelError("the model has no CUSUM calibration ('cusum' in its metadata): retrain it "
@@ -185,6 +206,11 @@ class DeflectionAlarm:
             clip = float(cal.get('z_clip', 4.0))
             self._cusum: list[CusumDetector] | None = [CusumDetector(1, drift, hc, clip) for hc in self.h]
             self._persist: PersistenceDetector | None = None
+            shift = cal.get('shift') or {}
+            if config.shift_detector and shift.get('level'):
+                self.shift_window_s = float(shift['window_s'])
+                self._shift = ShiftDetector(max(1, round(self.shift_window_s * config.rate_hz)),
+                                            shift['level'], clip)
         else:
             self._cusum = None
             self._persist = PersistenceDetector(config.rate_hz, config.persistence_window_s,
@@ -193,14 +219,33 @@ class DeflectionAlarm:
     def reset(self) -> None:
         for det in self._cusum or ():
             det.reset()
+        if self._shift is not None:
+            self._shift.reset()
         if self._persist is not None:
             self._persist.reset()
+        self.shift_ticks = 0
+        self.prompt = False
 
     def update(self, z: np.ndarray) -> tuple[bool, bool, bool, bool]:
         """One tick of ``residual / threshold`` (4,) -> alarm per channel."""
-        if self._cusum is not None:
-            return tuple(bool(det.update((zc,))[0][0]) for det, zc in zip(self._cusum, z))
-        return tuple(bool(a) for a in self._persist.update(np.abs(z) > 1.0))
+        if self._cusum is None:
+            fast = tuple(bool(a) for a in self._persist.update(np.abs(z) > 1.0))
+        else:
+            fast = tuple(bool(det.update((zc,))[0][0]) for det, zc in zip(self._cusum, z))
+        self.prompt = any(fast[i] for i in DEFLECTION_CHANNELS)
+        if self._shift is None:
+            return fast
+        slow = tuple(out.alarm and i in SHIFT_CHANNELS for i, out in enumerate(self._shift.update(z)))
+        self.shift_ticks = self.shift_ticks + 1 if any(slow) else 0
+        return tuple(a or b for a, b in zip(fast, slow))
+
+    def fault_window_s(self, rate_hz: float) -> float | None:
+        """How far back the fault may have begun where only the shift detector alarms (s): its
+        window before its alarm began. None where it does not, or the CUSUM alarms too (its
+        alarm is prompt: the decision it started keeps its own baseline)."""
+        if self.prompt or not self.shift_ticks or self.shift_window_s is None:
+            return None
+        return self.shift_window_s + self.shift_ticks / rate_hz
 
 
 def model_allocation(metadata: dict[str, Any]) -> Allocation:
@@ -339,7 +384,7 @@ class Monitor:
             self.resolver.observe(degrees4(tf.commands), degrees4(tf.flow))
             alarm = self.alarm.update(z)
             if any(alarm[i] for i in DEFLECTION_CHANNELS):
-                found = self.isolator.isolate()
+                found = self.isolator.isolate(self.alarm.fault_window_s(self.config.rate_hz))
                 if found is not None:
                     deflection = self._typed(frame.t, found, tf)
             else:

@@ -259,7 +259,8 @@ SHIFT_WINDOW_S = 20.0
 the settling of an autopilot's integrators, and well inside the held-out stretches (60 s)."""
 
 SHIFT_FLOOR = 0.5
-"""Lowest shift level (thresholds): held-out data too calm or too short cannot set it lower."""
+"""Lowest shift level (thresholds): held-out data too calm or too short cannot set it lower.
+Chosen, not tuned: half the adaptive band."""
 
 
 def calibrate_shift(z_segments: Sequence[np.ndarray], window_s: float, rate_hz: float, *, z_clip: float = 8.0,
@@ -360,6 +361,10 @@ def train_model(bags: Sequence[Path], out: Path, vehicle: DetectionVehicle, *, m
     front = FeatureFrontEnd(rate_hz, vehicle.sensors, denoise=method.denoise)
     calib, meta['cusum'], res = calibrate_thresholds(model, calib_segments, rate_hz, window, front.kappa_out)
     meta['threshold'] = calib.to_dict()
+    if meta['cusum']['shift']['level'] is None:
+        warnings = warnings + (
+            f'no held-out stretch is longer than the {SHIFT_WINDOW_S:g} s shift window: the slow roll-shift '
+            'detector is off for this model; give longer healthy bags or a larger validation share',)
     meta['allocation'] = allocation.to_dict()
     all_currents = np.concatenate([s.currents for s in segments])
     if 'current' in inputs and np.isfinite(all_currents).any():

@@ -14,6 +14,12 @@ os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 os.environ.setdefault('AMENT_PREFIX_PATH', sys.prefix)
 os.environ.setdefault('MPLBACKEND', 'Agg')
 
+from hypothesis import settings  # noqa: E402
+
+# Property tests draw the same examples on every run (CI included): a failure is reproducible.
+settings.register_profile('seeded', derandomize=True)
+settings.load_profile('seeded')
+
 
 def pytest_configure(config):
     config.addinivalue_line('markers', 'slow: takes more than a few seconds (builds, long runs)')

@@ -205,3 +205,43 @@ def test_a_slow_alarm_takes_its_baseline_from_before_the_shift_window():
     np.testing.assert_allclose(seen[None][1], during)
     np.testing.assert_allclose(seen[20.0][0], before)
     assert seen[20.0][1] is None      # the fault began somewhere in the window: no angle "before" it
+
+
+def test_an_open_decision_held_up_only_by_the_slow_alarm_starts_over_before_its_window():
+    """The CUSUM started a decision on the short gap and dropped; the slow alarm holds it: it
+    starts over with the baseline before the slow alarm's window, and no angle "before"."""
+    basis = moment_basis(D)
+    alloc = fit_allocation(_commands(np.linalg.pinv(basis), roll=True), D, controls_roll=True)
+    iso = Isolator(dataclasses.replace(VEHICLE, controls_roll=True), alloc, 10.0, IsolationConfig())
+    before, during = np.radians([2.0, 1.0, -1.0, 0.5]), np.radians([-1.0, 3.0, -4.0, 2.5])
+    for _ in range(200):
+        iso.observe(np.zeros(4), 0.0, 2.0, before, 0.0)
+    for _ in range(150):
+        iso.observe(np.zeros(4), 0.0, 2.0, during, 0.0)
+    for gap_s in (None, None, 20.0):                     # two CUSUM ticks, then the slow alarm alone
+        iso.observe(np.array([0.0, 1.0, 0.0, 0.0]), 0.0, 2.0, during, 0.0)
+        assert iso.isolate(gap_s) is None
+    np.testing.assert_allclose(iso._base, before, atol=1e-12)
+    assert iso.attack_before is None
+    iso.observe(np.array([0.0, 1.0, 0.0, 0.0]), 0.0, 2.0, during, 0.0)
+    iso.isolate(None)                                    # the CUSUM back: the decision goes on
+    np.testing.assert_allclose(iso._base, before, atol=1e-12)
+
+
+def test_a_slow_alarm_without_history_that_far_back_decides_nothing():
+    """Roll free, a clear roll residual: the residual signs would name a fin when the alarm came
+    right after a restart; a slow alarm's fault began before the history, so nothing is named."""
+    from rudder_fd.chain.isolation import estimate_offset_deg
+
+    alloc = fit_allocation(_commands(np.linalg.pinv(moment_basis(D))), D, controls_roll=False)
+    z = np.array([0.5, 4.0, 0.0, 3.0])
+    roll_res = 1e-3 * 8.0 / abs(estimate_offset_deg(1e-3, 2.0, 'bottom', VEHICLE))   # an 8 deg offset's
+    found = {}
+    for gap_s in (None, 20.0):
+        iso = Isolator(VEHICLE, alloc, 10.0, IsolationConfig())
+        out = None
+        for _ in range(40):
+            iso.observe(z, roll_res, 2.0, np.radians([0.3, 0.3, 5.5, 5.5]), roll_res)
+            out = out or iso.isolate(gap_s)
+        found[gap_s] = out
+    assert found[None] is not None and found[20.0] is None

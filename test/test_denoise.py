@@ -24,13 +24,17 @@ def three_sinusoids(n: int) -> np.ndarray:
 
 
 def reference_svd_gap(series: np.ndarray, window: int, rank: int) -> float:
-    """Relative gap between the kept and the first dropped squared singular value."""
+    """Relative gap between the kept and the first dropped squared singular value (0 where
+    every one is kept: the fast path works on their squares, so a kept one under rounding
+    there is as ill-defined as a tie)."""
     traj = np.lib.stride_tricks.sliding_window_view(series, series.shape[0] - window + 1)
     s = np.linalg.svd(traj, compute_uv=False)
-    if s[0] == 0.0 or rank >= s.shape[0]:
+    if s[0] == 0.0:
         return np.inf
     s = s / s[0]
-    return s[rank - 1] ** 2 - s[rank] ** 2
+    kept = s[min(rank, s.shape[0]) - 1]
+    dropped = s[rank] if rank < s.shape[0] else 0.0
+    return kept ** 2 - dropped ** 2
 
 
 def rms(a: np.ndarray) -> float:

@@ -305,6 +305,30 @@ def test_the_model_s_shift_level_turns_the_slow_roll_alarm_on(trained):
     assert not any(alarm.update(z)[I_ROLL] for _ in range(400)) and alarm.shift_window_s is None
 
 
+def test_the_shift_alarm_is_roll_only_resets_and_refuses_a_malformed_level():
+    """Every channel shifted past its shift level and inside the CUSUM's allowance: roll alone
+    alarms; reset forgets it; the persistence rule has none; a malformed level is a ModelError."""
+    from rudder_fd.chain.monitor import I_ROLL, DeflectionAlarm, MonitorConfig
+    from rudder_fd.errors import ModelError
+
+    cal = {'h': [8.0] * 4, 'drift': 0.5, 'z_clip': 8.0, 'shift': {'window_s': 2.0, 'level': [0.6] * 4}}
+    alarm = DeflectionAlarm(MonitorConfig(), cal)
+    out = [alarm.update(np.full(4, 1.0)) for _ in range(40)]
+    assert [o[I_ROLL] for o in out] == [False] * 19 + [True] * 21      # a full 20-tick window
+    assert not any(o[i] for o in out for i in (0, 2, 3)) and not alarm.prompt
+    assert alarm.shift_ticks == 21 and alarm.fault_window_s(10.0) == pytest.approx(2.0 + 2.1)
+    alarm.reset()
+    assert alarm.shift_ticks == 0 and not alarm.update(np.full(4, 1.0))[I_ROLL]
+    persistence = DeflectionAlarm(MonitorConfig(detector='persistence'), cal)
+    assert persistence.shift_window_s is None
+    for shift in ({'window_s': 2.0, 'level': 0.6}, {'window_s': 2.0, 'level': [0.6] * 3},
+                  {'level': [0.6] * 4}, {'window_s': float('nan'), 'level': [0.6] * 4},
+                  {'window_s': 2.0, 'level': [0.6, 0.0, 0.6, 0.6]}):
+        with pytest.raises(ModelError, match='shift calibration'):
+            DeflectionAlarm(MonitorConfig(), {**cal, 'shift': shift})
+    assert DeflectionAlarm(MonitorConfig(shift_detector=False), {**cal, 'shift': {'level': 1}}).shift_window_s is None
+
+
 def test_held_out_data_is_the_tail_of_every_block_not_of_the_bag():
     """holdout_blocks: 300 s blocks; a short remainder joins the block before; nothing lost or repeated."""
     from rudder_fd import training

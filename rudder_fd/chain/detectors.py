@@ -210,14 +210,16 @@ class CusumDetector:
 class ShiftDetector:
     """Moving mean of threshold-normalized residuals over ``window`` ticks, per channel.
 
-    The CUSUM lets every tick within ``1 + drift`` thresholds pass, so a residual shifted by
-    less than that never alarms however long it lasts; a small fin offset that an autopilot
-    holding roll mostly cancels leaves just such a shift (about 1.5-2 thresholds on the roll
-    channel for 5 deg). The mean over a long window sees it: the wave band and the manoeuvres'
-    transients average out, a fault's shift does not. A channel alarms while the window is full
-    and ``|mean| >= level``; its sign is the mean's.
+    The CUSUM lets every tick within ``1 + drift`` thresholds pass and sums only the excess, so
+    a residual shifted by less than that never alarms however long it lasts, and one a little
+    beyond it takes long against a level calibrated on healthy manoeuvres; a small fin offset
+    that an autopilot holding roll mostly cancels leaves just such a shift (about 1.5-2
+    thresholds on the roll channel for 5 deg). The mean over a long window sees it: the wave
+    band and the manoeuvres' transients average out, a fault's shift does not. A channel
+    alarms while the window is full and ``|mean| >= level``; its sign is the mean's.
 
-    * Delay: a step of ``z`` from a zero mean alarms after ``ceil(window * level / |z|)`` ticks.
+    * Delay: a step of ``z`` from a zero mean, ``min(|z|, z_clip) >= level``, alarms after
+      ``ceil(window * level / min(|z|, z_clip))`` ticks; a smaller one never.
     * Spikes: ``z`` is clipped to ``[-z_clip, z_clip]``, so one tick moves the mean by at most
       ``z_clip / window``.
     * Missing data: a non-finite ``z`` is not counted (the window holds the last ``window``

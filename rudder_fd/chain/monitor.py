@@ -207,10 +207,8 @@ class DeflectionAlarm:
             self._cusum: list[CusumDetector] | None = [CusumDetector(1, drift, hc, clip) for hc in self.h]
             self._persist: PersistenceDetector | None = None
             shift = cal.get('shift') or {}
-            if config.shift_detector and shift.get('level'):
-                self.shift_window_s = float(shift['window_s'])
-                self._shift = ShiftDetector(max(1, round(self.shift_window_s * config.rate_hz)),
-                                            shift['level'], clip)
+            if config.shift_detector and shift.get('level') is not None:
+                self._shift, self.shift_window_s = _shift_detector(shift, config.rate_hz, clip)
         else:
             self._cusum = None
             self._persist = PersistenceDetector(config.rate_hz, config.persistence_window_s,
@@ -246,6 +244,22 @@ class DeflectionAlarm:
         if self.prompt or not self.shift_ticks or self.shift_window_s is None:
             return None
         return self.shift_window_s + self.shift_ticks / rate_hz
+
+
+def _shift_detector(shift: dict[str, Any], rate_hz: float, z_clip: float) -> tuple[ShiftDetector, float]:
+    """The shift detector of a model's ``cusum.shift`` calibration (its window in s), on
+    :data:`SHIFT_CHANNELS` only; ModelError, in one line, for a malformed one."""
+    bad = ModelError("the model's shift calibration ('cusum.shift' in its metadata) is malformed: "
+                     "retrain it with 'rudder-fd train', or set shift_detector: false")
+    try:
+        window_s = float(shift['window_s'])
+        level = [float(v) for v in shift['level']]
+    except (KeyError, TypeError, ValueError):
+        raise bad from None
+    if not (math.isfinite(window_s) and window_s > 0) or len(level) != len(CHANNELS) or not all(v > 0 for v in level):
+        raise bad
+    level = [v if i in SHIFT_CHANNELS else math.inf for i, v in enumerate(level)]
+    return ShiftDetector(max(1, round(window_s * rate_hz)), level, z_clip), window_s
 
 
 def model_allocation(metadata: dict[str, Any]) -> Allocation:
@@ -317,10 +331,14 @@ class Monitor:
 
     @property
     def checks_off(self) -> tuple[str, ...]:
-        """Checks this monitor cannot run with its inputs (for reports and /diagnostics)."""
-        if self.config.has_current:
-            return ()
-        return ('jam and blade off from the fin currents (no current sensors)',)
+        """Checks this monitor cannot run with its inputs or model (for reports and /diagnostics)."""
+        off = []
+        if not self.config.has_current:
+            off.append('jam and blade off from the fin currents (no current sensors)')
+        if (self.config.detector is DetectorKind.CUSUM and self.config.shift_detector
+                and self.alarm.shift_window_s is None):
+            off.append('the slow roll-shift detector (the model has no shift level: retrain it)')
+        return tuple(off)
 
     def reset(self) -> None:
         """Clear every window (a bag looped, an input came back after being stale)."""

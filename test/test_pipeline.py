@@ -298,7 +298,7 @@ def test_the_model_s_shift_level_turns_the_slow_roll_alarm_on(trained):
         assert any(o[I_ROLL] for o in out) is on
         assert (alarm.shift_ticks > 0) is on
         if on:       # the fault began up to the window before the shift alarm's first tick
-            assert alarm.fault_window_s(10.0) == pytest.approx(20.0 + alarm.shift_ticks / 10.0)
+            assert alarm.fault_window_s() == pytest.approx(20.0 + alarm.shift_ticks / 10.0)
         assert not any(o[i] for o in out for i in (0, 2, 3))     # roll only
     older = {k: v for k, v in cal.items() if k != 'shift'}      # a model from before: the CUSUM alone
     alarm = DeflectionAlarm(MonitorConfig(), older)
@@ -316,7 +316,7 @@ def test_the_shift_alarm_is_roll_only_resets_and_refuses_a_malformed_level():
     out = [alarm.update(np.full(4, 1.0)) for _ in range(40)]
     assert [o[I_ROLL] for o in out] == [False] * 19 + [True] * 21      # a full 20-tick window
     assert not any(o[i] for o in out for i in (0, 2, 3)) and not alarm.prompt
-    assert alarm.shift_ticks == 21 and alarm.fault_window_s(10.0) == pytest.approx(2.0 + 2.1)
+    assert alarm.shift_ticks == 21 and alarm.fault_window_s() == pytest.approx(2.0 + 2.1)
     alarm.reset()
     assert alarm.shift_ticks == 0 and not alarm.update(np.full(4, 1.0))[I_ROLL]
     persistence = DeflectionAlarm(MonitorConfig(detector='persistence'), cal)

@@ -195,6 +195,7 @@ class DeflectionAlarm:
         self.shift_window_s: float | None = None
         self.shift_ticks = 0
         self.prompt = False
+        self._rate_hz = float(config.rate_hz)
         if config.detector is DetectorKind.CUSUM:
             if config.cusum_h is None and not calibration:
                 raise ModelError("the model has no CUSUM calibration ('cusum' in its metadata): retrain it "
@@ -233,17 +234,20 @@ class DeflectionAlarm:
         self.prompt = any(fast[i] for i in DEFLECTION_CHANNELS)
         if self._shift is None:
             return fast
-        slow = tuple(out.alarm and i in SHIFT_CHANNELS for i, out in enumerate(self._shift.update(z)))
-        self.shift_ticks = self.shift_ticks + 1 if any(slow) else 0
-        return tuple(a or b for a, b in zip(fast, slow))
+        shifted = self._shift.update([z[i] for i in SHIFT_CHANNELS])
+        self.shift_ticks = self.shift_ticks + 1 if any(out.alarm for out in shifted) else 0
+        out = list(fast)
+        for i, s in zip(SHIFT_CHANNELS, shifted):
+            out[i] = out[i] or s.alarm
+        return tuple(out)
 
-    def fault_window_s(self, rate_hz: float) -> float | None:
+    def fault_window_s(self) -> float | None:
         """How far back the fault may have begun where only the shift detector alarms (s): its
         window before its alarm began. None where it does not, or the CUSUM alarms too (its
         alarm is prompt: the decision it started keeps its own baseline)."""
         if self.prompt or not self.shift_ticks or self.shift_window_s is None:
             return None
-        return self.shift_window_s + self.shift_ticks / rate_hz
+        return self.shift_window_s + self.shift_ticks / self._rate_hz
 
 
 def _shift_detector(shift: dict[str, Any], rate_hz: float, z_clip: float) -> tuple[ShiftDetector, float]:
@@ -258,8 +262,7 @@ def _shift_detector(shift: dict[str, Any], rate_hz: float, z_clip: float) -> tup
         raise bad from None
     if not (math.isfinite(window_s) and window_s > 0) or len(level) != len(CHANNELS) or not all(v > 0 for v in level):
         raise bad
-    level = [v if i in SHIFT_CHANNELS else math.inf for i, v in enumerate(level)]
-    return ShiftDetector(max(1, round(window_s * rate_hz)), level, z_clip), window_s
+    return ShiftDetector(max(1, round(window_s * rate_hz)), [level[i] for i in SHIFT_CHANNELS], z_clip), window_s
 
 
 def model_allocation(metadata: dict[str, Any]) -> Allocation:
@@ -402,7 +405,7 @@ class Monitor:
             self.resolver.observe(degrees4(tf.commands), degrees4(tf.flow))
             alarm = self.alarm.update(z)
             if any(alarm[i] for i in DEFLECTION_CHANNELS):
-                found = self.isolator.isolate(self.alarm.fault_window_s(self.config.rate_hz))
+                found = self.isolator.isolate(self.alarm.fault_window_s())
                 if found is not None:
                     deflection = self._typed(frame.t, found, tf)
             else:

@@ -132,29 +132,33 @@ def test_a_bad_parameter_file_stops_evaluate_before_any_work(tmp_path, capsys):
 
 
 def test_the_locked_families_fly_their_shapes():
-    """Expanding square: legs 1, 1, 2, 2, ... spacings at 90 deg; star: out and back through the
-    centre; yo-yo: shallow (4-10 m) and deep (25-50 m) in turn."""
+    """Racetrack: laps of one loop, parallel legs opposite ways joined by 90 deg corners; helix:
+    heading steps one way round, shallow (4-15 m) and deep (30-50 m) in turn; terrain: depth
+    steps of at most 12 m within 4-50 m."""
     import math
 
     from rudder_fd.evaluation import suite
 
     for seed in range(5):
-        rng = np.random.default_rng([seed, 7])
-        mission, env = suite.LOCKED_FAMILIES['locked3_square'](rng, 1800.0)
-        pts = [(0.0, 0.0)] + [(p['north_m'], p['east_m']) for p in mission['waypoints']]
-        legs = [np.subtract(b, a) for a, b in zip(pts, pts[1:])]
-        lengths = [float(np.hypot(*v)) for v in legs]
-        spacing = lengths[0]
-        np.testing.assert_allclose(lengths[:6], spacing * np.array([1, 1, 2, 2, 3, 3]), atol=0.3)
-        for v, w in zip(legs[:6], legs[1:7]):
-            assert abs(float(np.dot(v, w))) < 0.01 * float(np.hypot(*v) * np.hypot(*w))   # 90 deg turns (0.1 m rounding)
+        mission, env = suite.LOCKED_FAMILIES['locked4_racetrack'](np.random.default_rng([seed, 7]), 1800.0)
+        pts = [(p['north_m'], p['east_m']) for p in mission['waypoints']]
+        assert pts[4:8] == pts[:4] and pts[3] == (0.0, 0.0)           # laps of one closed loop
+        legs = [np.subtract(b, a) for a, b in zip(pts, pts[1:4])]
+        assert abs(float(np.dot(legs[0], legs[1]))) < 0.01 * float(np.hypot(*legs[0]) * np.hypot(*legs[1]))
+        np.testing.assert_allclose(legs[2], -legs[0], atol=0.2)      # the turns: both ends alike
+        np.testing.assert_allclose(pts[0], -legs[1], atol=0.2)       # parallel legs, opposite ways
+        assert 300 <= float(np.hypot(*legs[1])) <= 800.1 and 49.9 <= float(np.hypot(*legs[0])) <= 150.1
         assert 0.1 <= env['current']['speed_mps'] <= 0.5
+        assert all(4 <= p['depth_m'] <= 50 for p in mission['waypoints'])
 
-        mission, _ = suite.LOCKED_FAMILIES['locked3_star'](np.random.default_rng([seed, 7]), 1800.0)
-        wps = mission['waypoints']
-        assert all(p['north_m'] == p['east_m'] == 0.0 for p in wps[1::2])
-        assert all(150 <= math.hypot(p['north_m'], p['east_m']) <= 400.1 for p in wps[0::2])
+        mission, _ = suite.LOCKED_FAMILIES['locked4_helix'](np.random.default_rng([seed, 7]), 1800.0)
+        headings = [p['heading_deg'] for p in mission['schedule'] if 'heading_deg' in p]
+        steps = [(b - a + 180) % 360 - 180 for a, b in zip(headings, headings[1:])]
+        assert len(set(np.sign(steps))) == 1 and all(29.9 <= abs(d) <= 90.1 for d in steps)   # one way round
+        depths = [p['depth_m'] for p in mission['schedule'] if 'depth_m' in p]
+        assert all(30 <= d <= 50 for d in depths[1::2]) and all(4 <= d <= 15 for d in depths[0::2])
 
-        mission, _ = suite.LOCKED_FAMILIES['locked3_yoyo'](np.random.default_rng([seed, 7]), 1800.0)
-        depths = [p['depth_m'] for p in mission['schedule']]
-        assert all(4 <= d <= 10 for d in depths[0::2]) and all(25 <= d <= 50 for d in depths[1::2])
+        mission, _ = suite.LOCKED_FAMILIES['locked4_terrain'](np.random.default_rng([seed, 7]), 1800.0)
+        depths = [p['depth_m'] for p in mission['schedule'] if 'depth_m' in p]
+        assert all(4 <= d <= 50 for d in depths)
+        assert all(abs(b - a) <= 12.05 for a, b in zip(depths, depths[1:]))

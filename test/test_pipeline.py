@@ -329,6 +329,21 @@ def test_the_shift_alarm_is_roll_only_resets_and_refuses_a_malformed_level():
     assert DeflectionAlarm(MonitorConfig(shift_detector=False), {**cal, 'shift': {'level': 1}}).shift_window_s is None
 
 
+def test_a_pitch_residual_alone_starts_no_isolation():
+    """A long climb's pitch residual (the regressors do not say which pitch the vehicle holds):
+    the pitch CUSUM alarms, yet nothing prompts isolation; a roll or yaw-rate alarm does."""
+    from rudder_fd.chain.monitor import DEFLECTION_CHANNELS, I_PITCH, I_ROLL, I_YAW_RATE, DeflectionAlarm, MonitorConfig
+
+    cal = {'h': [8.0] * 4, 'drift': 0.5, 'z_clip': 8.0}
+    for channel, prompts in ((I_PITCH, False), (I_ROLL, True), (I_YAW_RATE, True)):
+        alarm = DeflectionAlarm(MonitorConfig(), cal)
+        z = np.zeros(4)
+        z[channel] = 4.0
+        out = [alarm.update(z) for _ in range(10)]
+        assert out[-1][channel] and alarm.prompt is prompts
+        assert any(out[-1][i] for i in DEFLECTION_CHANNELS) is prompts
+
+
 def test_held_out_data_is_the_tail_of_every_block_not_of_the_bag():
     """holdout_blocks: 300 s blocks; a short remainder joins the block before; nothing lost or repeated."""
     from rudder_fd import training

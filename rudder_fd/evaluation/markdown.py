@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from rudder_fd.evaluation.suite import DEV_FAMILIES, LOCKED_FAMILIES, TRAIN_SCENARIOS, WINDOW_S
+from rudder_fd.evaluation.suite import DEV_FAMILIES, LOCKED_FAMILIES, LOCKED_ROUTES, TRAIN_SCENARIOS, WINDOW_S
 
 GOALS = {
     'deflection 15 deg': (0.98, 2.0), 'deflection 10 deg': (0.95, None), 'deflection 5 deg': (0.90, None),
@@ -37,7 +37,7 @@ def markdown(r: dict[str, Any]) -> str:
              f'({", ".join(TRAIN_SCENARIOS)}; 900 s each, one seed), one model per vehicle variant, {r["epochs"]} '
              f'epochs. **Development** (for tuning): mission families {", ".join(DEV_FAMILIES)}. **Locked test '
              f'set** (run to report, never to tune): families {", ".join(LOCKED_FAMILIES)}: other routes '
-             '(expanding squares, depth yo-yos, stars of out-and-back legs), speeds 1.5-2.5 m/s, depths 4-50 m, '
+             f'({LOCKED_ROUTES}), speeds 1.5-2.5 m/s, depths 4-50 m, '
              'sea states up to Hs 2.5 m, currents up to 0.5 m/s; seeds '
              'disjoint from the other sets. A change made because of a locked result spends the set.',
              '- Vehicle variants: Sailfish-210 and REMUS 100, each with its autopilot\'s roll loop off and on '

@@ -8,7 +8,7 @@ Three sets, disjoint in mission families and in seeds (DESIGN.md, "How results a
 * **dev** -- the development set, for tuning: :data:`DEV_FAMILIES`, seeds from
   :data:`DEV_SEED`;
 * **locked** -- the locked test set, run to report and never to tune: :data:`LOCKED_FAMILIES`
-  (other routes -- expanding squares, depth yo-yos, stars of out-and-back legs -- speeds
+  (other routes -- racetracks, helices, terrain following -- speeds
   1.5-2.5 m/s, depths to 50 m, sea states to Hs 2.5 m and currents to 0.5 m/s), seeds from
   :data:`LOCKED_SEED`. When a change is made because of a locked result, the set is spent:
   draw a new one (change :data:`LOCKED_SEED` and the families) and say so in docs/evaluation.md.
@@ -30,10 +30,12 @@ from rudder_fd.fins import FINS
 
 TRAIN_SEED: Final[int] = 101
 DEV_SEED: Final[int] = 10_000
-LOCKED_SEED: Final[int] = 90_000
-"""The third locked set. The first (seed 50000, families locked_*) was spent by the fix that
+LOCKED_SEED: Final[int] = 110_000
+"""The fourth locked set. The first (seed 50000, families locked_*) was spent by the fix that
 followed its fourth run, the second (seed 70000, families locked2_*) by the training missions
-added after its first run (docs/evaluation.md)."""
+added after its first run, the third (seed 90000, families locked3_*: expanding squares, depth
+yo-yos, stars) by the development family and pitch-alarm change that followed its fourth run
+(docs/evaluation.md)."""
 
 TRAIN_SCENARIOS: Final[tuple[str, ...]] = ('healthy_survey', 'healthy_turns', 'healthy_zigzag',
                                            'healthy_depth_changes', 'healthy_rough', 'healthy_combined', 'healthy_mixed',
@@ -159,71 +161,95 @@ def _dev_rough(rng, duration):
             _environment(rng, (0.1, 0.4), (1.2, 2.4)))
 
 
-def _locked_square(rng, duration):
-    """An expanding-square search: legs growing by one spacing every second leg, 90 deg turns,
-    a new depth on every leg, in a current up to 0.5 m/s."""
+def _dev_transit(rng, duration):
+    """A transit along a random polygon of waypoints (legs 200-700 m, turns 20-160 deg), a new
+    depth at each (4-50 m), in currents of 0.2-0.5 m/s: the envelope's edges (depth, current,
+    slow and fast legs) that the other dev families leave out, on a route none of the sets flies."""
     speed = round(float(rng.uniform(1.5, 2.5)), 2)
-    spacing = float(rng.uniform(40, 120))
     heading = float(rng.uniform(0, 2 * math.pi))
-    turn = float(rng.choice((-1, 1))) * math.pi / 2
     north = east = 0.0
     points = []
-    travelled, k = 0.0, 0
+    travelled = 0.0
     while travelled < speed * duration * 1.3:
-        leg = spacing * (k // 2 + 1)
+        leg = float(rng.uniform(200, 700))
         north += leg * math.cos(heading)
         east += leg * math.sin(heading)
         travelled += leg
         points.append({'north_m': round(north, 1), 'east_m': round(east, 1),
-                       'depth_m': round(float(rng.uniform(4, 45)), 1)})
-        heading += turn
-        k += 1
+                       'depth_m': round(float(rng.uniform(4, 50)), 1)})
+        heading += float(rng.choice((-1, 1))) * math.radians(float(rng.uniform(20, 160)))
     mission = {'kind': 'waypoints', 'speed_mps': speed, 'depth_m': points[0]['depth_m'],
                'heading_deg': round(math.degrees(float(np.arctan2(points[0]['east_m'], points[0]['north_m']))) % 360, 1),
                'waypoints': points}
+    return mission, _environment(rng, (0.2, 0.5), (0.0, 2.5))
+
+
+def _locked_racetrack(rng, duration):
+    """A racetrack: two parallel legs of 300-800 m joined by 180 deg turns (two 90 deg corners
+    50-150 m apart), a new depth (4-50 m) at every corner, in a current of 0.1-0.5 m/s."""
+    speed = round(float(rng.uniform(1.5, 2.5)), 2)
+    length, width = float(rng.uniform(300, 800)), float(rng.uniform(50, 150))
+    heading = float(rng.uniform(0, 2 * math.pi))
+    side = float(rng.choice((-1, 1)))
+    ahead = np.array([math.cos(heading), math.sin(heading)])
+    across = side * np.array([-ahead[1], ahead[0]])
+    corners = [length * ahead, length * ahead + width * across, width * across, np.zeros(2)]
+    points, travelled = [], 0.0
+    while travelled < speed * duration * 1.3:
+        for c in corners:
+            points.append({'north_m': round(float(c[0]), 1), 'east_m': round(float(c[1]), 1),
+                           'depth_m': round(float(rng.uniform(4, 50)), 1)})
+        travelled += 2 * (length + width)
+    mission = {'kind': 'waypoints', 'speed_mps': speed, 'depth_m': points[0]['depth_m'],
+               'heading_deg': round(math.degrees(heading) % 360, 1), 'waypoints': points}
     return mission, _environment(rng, (0.1, 0.5), (0.0, 2.5))
 
 
-def _locked_yoyo(rng, duration):
-    """A depth yo-yo: shallow and deep in turn every 40-90 s, some heading and speed changes."""
+def _locked_helix(rng, duration):
+    """A helix: heading steps of 30-90 deg every 20-50 s, always the same way round, while the
+    depth alternates between 4-15 m and 30-50 m every second step (spiral climbs and dives)."""
+    turn = float(rng.choice((-1, 1)))
     heading = float(rng.uniform(0, 360))
-    shallow = lambda: round(float(rng.uniform(4, 10)), 1)      # noqa: E731
-    deep = lambda: round(float(rng.uniform(25, 50)), 1)        # noqa: E731
     s0 = round(float(rng.uniform(1.5, 2.5)), 2)
-    points = [{'t_s': 0.0, 'depth_m': shallow(), 'heading_deg': round(heading, 1), 'speed_mps': s0}]
-    t, down = float(rng.uniform(30, 60)), True
+    points = [{'t_s': 0.0, 'depth_m': round(float(rng.uniform(4, 15)), 1), 'heading_deg': round(heading, 1),
+               'speed_mps': s0}]
+    t, k = float(rng.uniform(30, 60)), 0
     while t < duration:
-        p = {'t_s': round(t, 1), 'depth_m': deep() if down else shallow()}
-        if rng.random() < 0.5:
-            heading = (heading + float(rng.choice((-1, 1))) * float(rng.uniform(10, 90))) % 360
-            p['heading_deg'] = round(heading, 1)
-        if rng.random() < 0.3:
+        heading = (heading + turn * float(rng.uniform(30, 90))) % 360
+        p = {'t_s': round(t, 1), 'heading_deg': round(heading, 1)}
+        if k % 2 == 0:
+            p['depth_m'] = round(float(rng.uniform(30, 50) if (k // 2) % 2 == 0 else rng.uniform(4, 15)), 1)
+        if rng.random() < 0.2:
             p['speed_mps'] = round(float(rng.uniform(1.5, 2.5)), 2)
         points.append(p)
-        down = not down
-        t += float(rng.uniform(40, 90))
+        t += float(rng.uniform(20, 50))
+        k += 1
     mission = {'kind': 'schedule', 'speed_mps': s0, 'depth_m': points[0]['depth_m'],
                'heading_deg': points[0]['heading_deg'], 'schedule': points}
     return mission, _environment(rng, (0.0, 0.4), (0.5, 2.5))
 
 
-def _locked_star(rng, duration):
-    """A star: out-and-back legs from a centre, 140-180 deg reversals at each end, a new depth at
-    each point."""
-    speed = round(float(rng.uniform(1.5, 2.5)), 2)
-    bearing = float(rng.uniform(0, 2 * math.pi))
-    points = []
-    travelled = 0.0
-    while travelled < speed * duration * 1.3:
-        leg = float(rng.uniform(150, 400))
-        points.append({'north_m': round(leg * math.cos(bearing), 1), 'east_m': round(leg * math.sin(bearing), 1),
-                       'depth_m': round(float(rng.uniform(4, 40)), 1)})
-        points.append({'north_m': 0.0, 'east_m': 0.0, 'depth_m': round(float(rng.uniform(4, 40)), 1)})
-        travelled += 2 * leg
-        bearing += float(rng.choice((-1, 1))) * float(rng.uniform(0.0, 0.7))
-    mission = {'kind': 'waypoints', 'speed_mps': speed, 'depth_m': points[0]['depth_m'],
-               'heading_deg': round(math.degrees(float(np.arctan2(points[0]['east_m'], points[0]['north_m']))) % 360, 1),
-               'waypoints': points}
+def _locked_terrain(rng, duration):
+    """Terrain following: depth steps of 3-12 m every 20-60 s within 4-50 m on a near-constant
+    heading (10-40 deg course changes every few minutes), some speed changes."""
+    heading = float(rng.uniform(0, 360))
+    depth = float(rng.uniform(10, 40))
+    s0 = round(float(rng.uniform(1.5, 2.5)), 2)
+    points = [{'t_s': 0.0, 'depth_m': round(depth, 1), 'heading_deg': round(heading, 1), 'speed_mps': s0}]
+    t, next_turn = float(rng.uniform(20, 60)), float(rng.uniform(120, 300))
+    while t < duration:
+        depth = min(50.0, max(4.0, depth + float(rng.choice((-1, 1))) * float(rng.uniform(3, 12))))
+        p = {'t_s': round(t, 1), 'depth_m': round(depth, 1)}
+        if t >= next_turn:
+            heading = (heading + float(rng.choice((-1, 1))) * float(rng.uniform(10, 40))) % 360
+            p['heading_deg'] = round(heading, 1)
+            next_turn = t + float(rng.uniform(120, 300))
+        if rng.random() < 0.15:
+            p['speed_mps'] = round(float(rng.uniform(1.5, 2.5)), 2)
+        points.append(p)
+        t += float(rng.uniform(20, 60))
+    mission = {'kind': 'schedule', 'speed_mps': s0, 'depth_m': points[0]['depth_m'],
+               'heading_deg': points[0]['heading_deg'], 'schedule': points}
     return mission, _environment(rng, (0.0, 0.5), (0.0, 2.5))
 
 
@@ -267,12 +293,17 @@ def envelope_scenario_yaml(k: int) -> str:
 Family = Callable[[np.random.Generator, float], tuple[dict[str, Any], dict[str, Any]]]
 
 DEV_FAMILIES: Final[dict[str, Family]] = {'dev_schedule': _dev_schedule, 'dev_lawnmower': _dev_lawnmower,
-                                          'dev_zigzag': _dev_zigzag, 'dev_rough': _dev_rough}
+                                          'dev_zigzag': _dev_zigzag, 'dev_rough': _dev_rough, 'dev_transit': _dev_transit}
 """dev_zigzag (rough-water zigzags) since the fourth run of the first locked set, dev_rough (hard
 turns with depth and speed changes in waves) since the first run of the second: their false
-alarms had no counterpart here."""
-LOCKED_FAMILIES: Final[dict[str, Family]] = {'locked3_square': _locked_square, 'locked3_yoyo': _locked_yoyo,
-                                             'locked3_star': _locked_star}
+alarms had no counterpart here; dev_transit (waypoint transits to 50 m depth in 0.2-0.5 m/s
+currents) since the fourth run of the third, whose roll-held false alarms rose with the shift
+detector while this set's did not (the envelope's deep and strong-current edge was missing here)."""
+LOCKED_FAMILIES: Final[dict[str, Family]] = {'locked4_racetrack': _locked_racetrack, 'locked4_helix': _locked_helix,
+                                             'locked4_terrain': _locked_terrain}
+LOCKED_ROUTES: Final[str] = ('racetracks of long parallel legs, helices of spiral climbs and dives, terrain '
+                             'following in depth steps')
+"""The locked families' routes, in words (docs/evaluation.md)."""
 FAMILIES: Final[dict[str, Family]] = {**DEV_FAMILIES, **LOCKED_FAMILIES}
 
 

@@ -51,10 +51,11 @@ state (u, w, q) like level flight's, so the moment equations' regressors do not 
 pitch it holds and the prediction falls back towards level flight's (development set, a 40 s
 climb at 19 deg: predicted -1.6 deg, 4 thresholds off for 25 s). Every fin has a roll arm, so
 roll and yaw rate see every single-fin fault; the pitch residual and threshold are still
-computed and published. Set on the development set: without the pitch alarm no fault run of
-the four vehicle variants was lost (roll-held Sailfish-210: 61 -> 64 of 88 correct), healthy false alarms went
-from 3 to 1 in 10 h, and from 5 to 1 in 4 h of extra dev_transit missions (roll-held Remus
-100: 4 to 0)."""
+computed and published. Set on the development set: without the pitch alarm the roll-held
+Sailfish-210 went from 61 to 64 of 88 fault runs correct (one 5 deg deflection only the pitch
+alarm had found is lost, four others gained; the other variants unchanged), its healthy false
+alarms from 3 to 1 in 10 h, and from 5 to 1 in 4 h of extra dev_transit missions (roll-held
+Remus 100: 4 to 0)."""
 SHIFT_CHANNELS = (I_ROLL,)
 """Channels the slow shift detector alarms on. Roll only: every single-fin offset rolls the
 vehicle, and where the autopilot holds roll a small offset leaves just a weak lasting roll

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import pytest
 import rclpy
+import yaml
 import rclpy.duration
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.parameter import Parameter
@@ -168,13 +169,17 @@ def test_one_rogue_old_stamp_keeps_the_fault_and_a_loop_still_resets(ros, monito
     replay = _start_replay(bag, 10.0)
     _finish(ros, replay)
     reports = [r for _, r in ros.reports[start_r:]]
-    first_jumped = next(i for i, r in enumerate(reports) if float(r.values['mission_time_s']) < 100.0)
-    kept = [r for r in reports[first_jumped:] if float(r.values['mission_time_s']) < 30.0
+    # bag time from the reports' stamps: mission_time_s counts from the first stamp the node ever
+    # accepted, which under load can lie seconds into the first bag of this module
+    start_s = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information'][
+        'starting_time']['nanoseconds_since_epoch'] / 1e9
+    first_jumped = next(i for i, r in enumerate(reports) if r.stamp_s - start_s < 100.0)
+    kept = [r for r in reports[first_jumped:] if r.stamp_s - start_s < 30.0
             and r.values.get('stale_inputs') == '']
     assert kept and all(r.values['fin'] == 'starboard' and r.values['rechecking'] == 'true' for r in kept)
     assert any('re-checking' in r.message for r in kept)
     assert any(_state(r) == 'OK' for r in reports[first_jumped:])          # cleared by healthy evidence
     found = [r for r in reports if r.values.get('fin') == 'starboard' and r.values['rechecking'] == 'false'
-             and float(r.values['mission_time_s']) > 60.0]
+             and r.stamp_s - start_s > 60.0]
     assert found, 'the deflection was not found again'
     ros.spin_until(lambda: int(ros.diagnostics[-1][3]['resets']) > int(resets), 10, 'the reset in /diagnostics')

@@ -14,7 +14,6 @@ from pathlib import Path
 
 import pytest
 import rclpy
-import yaml
 import rclpy.duration
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.parameter import Parameter
@@ -22,6 +21,7 @@ from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import Imu
 
 from dds_helpers import SpinningNode, cli, monitor_process, ros_session
+from rudder_fd.bag.reader import open_bag
 from rudder_fd.bench.hostile import Flood
 from rudder_fd.chain.synchronizer import INPUTS
 from rudder_fd.ros.monitor_node import FAULT_QOS
@@ -171,8 +171,8 @@ def test_one_rogue_old_stamp_keeps_the_fault_and_a_loop_still_resets(ros, monito
     reports = [r for _, r in ros.reports[start_r:]]
     # bag time from the reports' stamps: mission_time_s counts from the first stamp the node ever
     # accepted, which under load can lie seconds into the first bag of this module
-    start_s = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information'][
-        'starting_time']['nanoseconds_since_epoch'] / 1e9
+    with open_bag(bag) as b:
+        start_s = b.start_ns / 1e9
     first_jumped = next(i for i, r in enumerate(reports) if r.stamp_s - start_s < 100.0)
     kept = [r for r in reports[first_jumped:] if r.stamp_s - start_s < 30.0
             and r.values.get('stale_inputs') == '']

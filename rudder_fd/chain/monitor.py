@@ -52,7 +52,7 @@ pitch it holds and the prediction falls back towards level flight's (development
 climb at 19 deg: predicted -1.6 deg, 4 thresholds off for 25 s). Every fin has a roll arm, so
 roll and yaw rate see every single-fin fault; the pitch residual and threshold are still
 computed and published. Set on the development set: without the pitch alarm the roll-held
-Sailfish-210 went from 61 to 64 of 88 fault runs correct (one 5 deg deflection only the pitch
+Sailfish-210 went from 61 to 64 of its 87 judged fault runs correct (one 5 deg deflection only the pitch
 alarm had found is lost, four others gained; the other variants unchanged), its healthy false
 alarms from 3 to 1 in 10 h, and from 5 to 1 in 4 h of extra dev_transit missions (roll-held
 Remus 100: 4 to 0)."""

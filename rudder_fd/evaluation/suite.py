@@ -101,6 +101,13 @@ def _environment(rng: np.random.Generator, current: tuple[float, float], hs: tup
                       'direction_deg': round(float(rng.uniform(0, 360)), 1)}}
 
 
+def _schedule_mission(points: list[dict[str, Any]]) -> dict[str, Any]:
+    """A 'schedule' mission of setpoint ``points``, starting at the first one's speed, depth and heading."""
+    first = points[0]
+    return {'kind': 'schedule', 'speed_mps': first['speed_mps'], 'depth_m': first['depth_m'],
+            'heading_deg': first['heading_deg'], 'schedule': points}
+
+
 def _schedule(rng: np.random.Generator, duration: float, *, gap: tuple[float, float], turn: tuple[float, float],
               depth: tuple[float, float], speed: tuple[float, float], p_depth: float, p_speed: float,
               first: float) -> dict[str, Any]:
@@ -117,8 +124,7 @@ def _schedule(rng: np.random.Generator, duration: float, *, gap: tuple[float, fl
             p['speed_mps'] = round(float(rng.uniform(*speed)), 2)
         points.append(p)
         t += float(rng.uniform(*gap))
-    return {'kind': 'schedule', 'speed_mps': round(s0, 2), 'depth_m': round(d0, 1),
-            'heading_deg': points[0]['heading_deg'], 'schedule': points}
+    return _schedule_mission(points)
 
 
 def _dev_schedule(rng, duration):
@@ -224,8 +230,7 @@ def _locked_helix(rng, duration):
         points.append(p)
         t += float(rng.uniform(20, 50))
         k += 1
-    mission = {'kind': 'schedule', 'speed_mps': s0, 'depth_m': points[0]['depth_m'],
-               'heading_deg': points[0]['heading_deg'], 'schedule': points}
+    mission = _schedule_mission(points)
     return mission, _environment(rng, (0.0, 0.4), (0.5, 2.5))
 
 
@@ -248,8 +253,7 @@ def _locked_terrain(rng, duration):
             p['speed_mps'] = round(float(rng.uniform(1.5, 2.5)), 2)
         points.append(p)
         t += float(rng.uniform(20, 60))
-    mission = {'kind': 'schedule', 'speed_mps': s0, 'depth_m': points[0]['depth_m'],
-               'heading_deg': points[0]['heading_deg'], 'schedule': points}
+    mission = _schedule_mission(points)
     return mission, _environment(rng, (0.0, 0.5), (0.0, 2.5))
 
 

@@ -442,6 +442,27 @@ def test_a_pair_commanded_apart_is_judged_by_the_load_model():
     assert not steady._flow_steady(3)                                  # not until it has held 5 s again
 
 
+def test_the_load_model_alone_judges_only_loads_clear_of_its_own_fit_error():
+    """Commanded apart, so the model alone judges: a starboard blade reading unloaded at one 3 deg
+    trim command is an (unresolved) finding for a tight fit, none for one whose residual spread is
+    as large as that load (a trim fin's fitted idle holds part of its trim load); at 8 deg both
+    find it."""
+    rng = np.random.default_rng(11)
+    n = 300
+    loose = CurrentLoadModel(FINS, (IDLE,) * 4, (GAIN,) * 4, (0.05,) * 4, (1000,) * 4, (0.02,) * 4, (1.0,) * 4)
+    for deg, tight_finds, loose_finds in ((3.0, True, False), (8.0, True, True)):
+        cmd = np.zeros((n, 4))
+        cmd[:, 3] = np.radians(deg)
+        cmd[:, 2] = np.radians(deg / 3.0)
+        cur = IDLE + GAIN * 4.0 * np.abs(cmd) + rng.normal(0.0, 0.01, (n, 4))
+        cur[:, 3] = IDLE + rng.normal(0.0, 0.01, n)            # unloaded
+        for model, finds in ((MODEL, tight_finds), (loose, loose_finds)):
+            det = CurrentFaultDetector(RATE, stall_a=2.5, load_model=model, partners=(1, 0, 3, 2))
+            states = _run(det, cur, cmd)
+            assert any(s[3] is not None for s in states) is finds, (deg, model.residual_std_a)
+            assert all(s[2] is None for s in states)
+
+
 def _zigzag_at_the_limit(n):
     """The pair rests 2 s at +30 deg and sweeps to -10 deg and back at 20 deg/s, never resting
     there: only the ticks at the limit are quiet enough to judge."""

@@ -105,7 +105,10 @@ class CurrentFaultDetector:
       reading of its angle (its command, with and without a known offset, with and without all
       its inflow; the smallest sets the expected load) and the inflow estimate is steady
       (:data:`MODEL_STEADY_S`). A tick only counts when the expected load is clearly
-      measurable: ``min_expected_sigmas`` times the current sensor's fitted noise. Ticks within ``transient_s`` of a command change larger than ``transient_deg`` are
+      measurable: ``min_expected_sigmas`` times the current sensor's fitted noise. The
+      unresolved finding (unloaded at one command) needs more where the load model alone set
+      the expected load (no comparable partner): that many times the fit's residual spread
+      too (``residual_std_a``: near a fin's trim angle the fit is only that good). Ticks within ``transient_s`` of a command change larger than ``transient_deg`` are
       skipped (the start spike is there even without a blade, and the servo has not reached
       the command yet). Once detected, the finding stands until the judged ticks contradict it.
 
@@ -188,6 +191,13 @@ class CurrentFaultDetector:
             self._peak = list(load_model.peak_current_a)
             self._noise = list(load_model.noise_a)
             self._floor = [max(min_expected_sigmas * s, 1e-3) for s in load_model.noise_a]
+            # unloaded at one command only, the load model alone is trusted where its expected
+            # load stands as clear of the fit's own residual as of the sensor's noise: a fin that
+            # holds a trim angle in every healthy flight folds part of its trim load into the
+            # fitted idle, and the fit overstates its load near that angle (sailfish210_roll dev:
+            # a sound starboard elevator at its 3 deg trim read 0.06 of the load the model gave
+            # it, 8 s on end). Unloaded over a span of commands, that local error cannot explain it
+            self._model_floor = [max(f, min_expected_sigmas * s) for f, s in zip(self._floor, load_model.residual_std_a)]
             self._flow_weight = list(load_model.flow_weight)
         self.reset()
 
@@ -198,8 +208,8 @@ class CurrentFaultDetector:
         self._quiet_from = [-math.inf] * n      # first time past the last transient (s)
         self._jam_onset: list[float | None] = [None] * n
         self._unloaded: list[list[float] | None] = [None] * n    # [since (s), command min, max (rad)]
-        # the judged ticks: (measured load (A), expected load (A), t (s))
-        self._window: list[deque[tuple[float, float, float]]] = [
+        # the judged ticks: (measured load (A), expected load (A), t (s), clear of the model's fit error)
+        self._window: list[deque[tuple[float, float, float, bool]]] = [
             deque(maxlen=self._needed) for _ in range(n)]
         self._state: list[CurrentEvidence | None] = [None] * n
         self._loaded_t = [-math.inf] * n         # last judged tick with the blade clearly loaded (s)
@@ -322,7 +332,8 @@ class CurrentFaultDetector:
             window = self._window[i]
             if not judged:
                 continue
-            window.append((amps - self._idle[i], expected, t))
+            # a load the model alone expects within its own fit error of nothing (see _model_floor)
+            window.append((amps - self._idle[i], expected, t, compared or expected >= self._model_floor[i]))
             if len(window) < self._needed or t - window[0][2] > self._max_age_s:
                 continue                              # too few judged ticks lately: no verdict either way
             ratio = sum(w[0] for w in window) / sum(w[1] for w in window)
@@ -342,7 +353,7 @@ class CurrentFaultDetector:
                 if state is None or (spanned and not state.resolved):
                     if spanned:
                         self._state[i] = CurrentEvidence(fin, FaultType.BLADE_OFF, run[0], t)
-                    elif t - run[0] >= self.blade_long_s:
+                    elif t - run[0] >= self.blade_long_s and all(w[3] for w in window):
                         self._state[i] = CurrentEvidence(fin, FaultType.BLADE_OFF, run[0], t, resolved=False)
             else:
                 if ratio >= 2 * self.blade_off_ratio:

@@ -442,7 +442,7 @@ def test_a_pair_commanded_apart_is_judged_by_the_load_model():
     assert not steady._flow_steady(3)                                  # not until it has held 5 s again
 
 
-def test_the_load_model_alone_judges_only_loads_clear_of_its_own_fit_error():
+def test_an_unresolved_finding_of_the_load_model_alone_needs_a_load_clear_of_its_fit_error():
     """Commanded apart, so the model alone judges: a starboard blade reading unloaded at one 3 deg
     trim command is an (unresolved) finding for a tight fit, none for one whose residual spread is
     as large as that load (a trim fin's fitted idle holds part of its trim load); at 8 deg both

@@ -108,9 +108,10 @@ class CurrentFaultDetector:
       measurable: ``min_expected_sigmas`` times the current sensor's fitted noise. The
       unresolved finding (unloaded at one command) needs more where the load model alone set
       the expected load (no comparable partner): that many times the fit's residual spread
-      too (``residual_std_a``: near a fin's trim angle the fit is only that good). Ticks within ``transient_s`` of a command change larger than ``transient_deg`` are
-      skipped (the start spike is there even without a blade, and the servo has not reached
-      the command yet). Once detected, the finding stands until the judged ticks contradict it.
+      too (``residual_std_a``: near a fin's trim angle the fit is only that good). Ticks
+      within ``transient_s`` of a command change larger than ``transient_deg`` are skipped
+      (the start spike is there even without a blade, and the servo has not reached the
+      command yet). Once detected, the finding stands until the judged ticks contradict it.
 
     Parameters
     ----------
@@ -332,7 +333,7 @@ class CurrentFaultDetector:
             window = self._window[i]
             if not judged:
                 continue
-            # a load the model alone expects within its own fit error of nothing (see _model_floor)
+            # the flag: judged by the pair, or by the model alone clear of its fit error (_model_floor)
             window.append((amps - self._idle[i], expected, t, compared or expected >= self._model_floor[i]))
             if len(window) < self._needed or t - window[0][2] > self._max_age_s:
                 continue                              # too few judged ticks lately: no verdict either way

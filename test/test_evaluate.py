@@ -1,6 +1,7 @@
 """The benchmark: disjoint sets, strict scoring, Wilson intervals, and ``evaluate --quick`` end to end (resumable)."""
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -8,8 +9,8 @@ import pytest
 
 from rudder_fd.cli import main
 from rudder_fd.evaluation import scoring
-from rudder_fd.evaluation.suite import (CONFIGS, DEV_FAMILIES, FULL_PLANS, LOCKED_FAMILIES, TRAIN_SCENARIOS, Run,
-                                        fault_runs, healthy_runs, scenario_data, train_runs)
+from rudder_fd.evaluation.suite import (CONFIG_BY_NAME, CONFIGS, DEV_FAMILIES, FULL_PLANS, LOCKED_FAMILIES,
+                                        TRAIN_SCENARIOS, Run, fault_runs, healthy_runs, scenario_data, train_runs)
 
 
 def test_the_three_sets_are_disjoint_in_families_and_seeds():
@@ -162,3 +163,25 @@ def test_the_locked_families_fly_their_shapes():
         depths = [p['depth_m'] for p in mission['schedule'] if 'depth_m' in p]
         assert all(4 <= d <= 50 for d in depths)
         assert all(abs(b - a) <= 12.05 for a, b in zip(depths, depths[1:]))
+
+
+def test_a_kept_bag_is_simulated_again_when_the_simulator_changed(tmp_path):
+    """A bag is reused only if it holds this run and was made by this simulator code: a bag of an
+    older simulator (same scenario, same seed) would train or score on stale physics."""
+    from rudder_fd.evaluation.runner import SIM_STAMP, _sim_code, simulate
+
+    run = dataclasses.replace(train_runs(quick=True)[0], duration_s=20.0)
+    out = simulate(run, CONFIG_BY_NAME['sailfish210'], tmp_path / run.label)
+    assert (out / SIM_STAMP).read_text().strip() == _sim_code()
+    mcap = next(out.glob('*.mcap'))
+    first = mcap.read_bytes()
+    mcap.write_bytes(b'not a bag')
+    simulate(run, CONFIG_BY_NAME['sailfish210'], out)
+    assert mcap.read_bytes() == b'not a bag'            # same run, same code: kept
+    (out / SIM_STAMP).write_text('0123456789abcdef\n')
+    simulate(run, CONFIG_BY_NAME['sailfish210'], out)
+    assert next(out.glob('*.mcap')).read_bytes() == first   # another simulator's bag: made again (same bytes)
+    (out / SIM_STAMP).unlink()
+    mcap.write_bytes(b'not a bag')
+    simulate(run, CONFIG_BY_NAME['sailfish210'], out)
+    assert next(out.glob('*.mcap')).read_bytes() == first   # no stamp: made again

@@ -10,6 +10,7 @@ bags are deleted once analyzed (``keep_bags`` keeps them); the training bags are
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import json
 import math
@@ -38,7 +39,19 @@ TRAIN_SOURCES = ('chain/synchronizer.py', 'chain/denoise.py', 'chain/features.py
                  'chain/current_model.py',
                  'training.py', 'bag/samples.py', 'bag/reader.py', 'bag/salvage.py', 'params.py', 'vehicle.py',
                  '../msg_adapters')
-"""What a trained model depends on (a change of isolation or diagnosis logic does not retrain)."""
+"""What a trained model depends on (a change of isolation or diagnosis logic does not retrain);
+with :func:`_training_defaults`, the monitor settings training reads."""
+
+
+def _training_defaults() -> dict[str, Any]:
+    """The monitor settings and channels training calibrates with (``training.py`` reads them
+    from ``chain/monitor.py``, which is not in :data:`TRAIN_SOURCES`: a change of its isolation
+    code does not retrain, a change of these does)."""
+    from rudder_fd.chain.monitor import CHANNELS, MonitorConfig
+
+    config = MonitorConfig()
+    return {'sensitivity_period_s': config.sensitivity_period_s, 'yaw_rate_window_s': config.yaw_rate_window_s,
+            'channels': list(CHANNELS)}
 
 
 def _relative(path: str, work: Path) -> str:
@@ -94,8 +107,18 @@ def _quiet_worker() -> None:
 
 # -- tasks (run in worker processes) ----------------------------------------------------------------
 
+SIM_STAMP = 'sim_code'
+"""File beside a simulated bag's ``truth.json``: the simulator's code hash that made it."""
+
+
+@functools.lru_cache(maxsize=1)
+def _sim_code() -> str:
+    return source_hash(SIM_SOURCES)
+
+
 def simulate(run: Run, config: Config, out: Path) -> Path:
-    """Simulate ``run`` on ``config`` into ``out`` (kept if it already holds this very run)."""
+    """Simulate ``run`` on ``config`` into ``out``; a bag already there is kept only if it holds
+    this very run (scenario and seed) and was made by this simulator code (:data:`SIM_STAMP`)."""
     from rudder_fd.sim.run import simulate_to_bag
     from rudder_fd.sim.scenario import load_scenario, scenario_from_dict
 
@@ -104,12 +127,17 @@ def simulate(run: Run, config: Config, out: Path) -> Path:
     else:
         scenario = load_scenario(run.family).with_duration(run.duration_s).with_roll_control(config.roll_control)
         scenario = dataclasses.replace(scenario, vehicle=config.vehicle)
-    truth = out / 'truth.json'
-    if truth.is_file():
+    truth, stamp = out / 'truth.json', out / SIM_STAMP
+    try:
         old = json.loads(truth.read_text())
-        if old.get('seed') == run.seed and old.get('scenario') == json.loads(json.dumps(scenario.to_dict())):
-            return out
+        made_by = stamp.read_text().strip()
+    except (OSError, ValueError):
+        old, made_by = {}, None
+    if (made_by == _sim_code() and old.get('seed') == run.seed
+            and old.get('scenario') == json.loads(json.dumps(scenario.to_dict()))):
+        return out
     simulate_to_bag(scenario, run.seed, out, overwrite=True)
+    stamp.write_text(_sim_code() + '\n')
     return out
 
 
@@ -291,7 +319,7 @@ def evaluate(options: Options, work: Path, out: Path, log: Callable[[str], None]
     train_tasks = []
     for c in configs:
         for method in (methods if c.name == table5_config else ('svd-lstm',)):
-            key = _key('train', sim_hash, train_hash, c.name, method, epochs, options.quick,
+            key = _key('train', sim_hash, train_hash, _training_defaults(), c.name, method, epochs, options.quick,
                        [dataclasses.asdict(r) for r in train_runs(options.quick)])
             train_tasks.append((train_task, (c.name, str(work), options.quick, method, epochs),
                                 work / 'results' / 'train' / c.name / f'{method}.json', key))

@@ -427,7 +427,8 @@ def test_a_pair_commanded_apart_is_judged_by_the_load_model():
                                      model_min_angle_deg=None)
     assert all(s[3] is None for s in _run(pair_only, lost, cmd))
     # while the inflow estimate swings (a hard manoeuvre; it lags the water) the model does not judge
-    swing = np.radians(2.0) * np.sin(np.arange(n) / 10.0)
+    # a blade its swing could unload (its range, 8 deg, widened by as much on either side)
+    swing = np.radians(4.0) * np.sin(np.arange(n) / 10.0)
     det = CurrentFaultDetector(RATE, stall_a=2.5, load_model=MODEL, partners=(1, 0, 3, 2))
     states = [det.update(k / RATE, lost[k], cmd[k], 2.0, [swing[k]] * 4) for k in range(n)]
     assert all(s[3] is None for s in states)
@@ -440,6 +441,36 @@ def test_a_pair_commanded_apart_is_judged_by_the_load_model():
     assert not steady._flow_steady(3)
     steady.update((n + 1) / RATE, lost[0], cmd[0], 2.0, gap)
     assert not steady._flow_steady(3)                                  # not until it has held 5 s again
+
+
+def test_while_the_inflow_swings_the_load_model_judges_a_blade_commanded_beyond_it():
+    """A zigzag: starboard's command swings to the 30 deg limit and rests there, port a third of it
+    (commanded apart: no pair test), the inflow estimate swings +-4 deg. Only where the command
+    stands beyond the inflow's range widened by that range (12 deg) is the blade judged: sound, it
+    is never lost; lost, it is found, and over the span of its command."""
+    rng = np.random.default_rng(12)
+    n = 600
+    k = np.arange(n)
+    cmd = np.zeros((n, 4))
+    cmd[:, 3] = np.radians(np.clip(40.0 * np.sin(k / 25.0), -30.0, 30.0))
+    cmd[:, 2] = cmd[:, 3] / 3.0
+    swing = np.radians(4.0) * np.sin(k / 8.0)
+    flow = np.repeat(swing[:, None], 4, axis=1)
+    sound = IDLE + GAIN * 4.0 * np.abs(cmd + 0.25 * flow) + rng.normal(0.0, 0.01, (n, 4))
+    det = CurrentFaultDetector(RATE, stall_a=2.5, load_model=MODEL, partners=(1, 0, 3, 2))
+    assert not any(det._flow_steady(3) or s != (None,) * 4
+                   for s in [det.update(t / RATE, sound[t], cmd[t], 2.0, flow[t]) for t in k])
+    lost = sound.copy()
+    lost[:, 3] = IDLE + rng.normal(0.0, 0.01, n)              # starboard's blade gone
+    det = CurrentFaultDetector(RATE, stall_a=2.5, load_model=MODEL, partners=(1, 0, 3, 2))
+    states = [det.update(t / RATE, lost[t], cmd[t], 2.0, flow[t]) for t in k]
+    found = [s[3] for s in states if s[3] is not None]
+    assert found and found[-1].type is FaultType.BLADE_OFF and found[-1].resolved
+    assert all(s[2] is None for s in states)
+    # the same zigzag with the old rule (the model judges only a steady inflow): never found
+    held = CurrentFaultDetector(RATE, stall_a=2.5, load_model=MODEL, partners=(1, 0, 3, 2))
+    held._inflow_readings = lambda i, inflow: (0.0, inflow) if held._flow_steady(i) else ()
+    assert all(s[3] is None for s in [held.update(t / RATE, lost[t], cmd[t], 2.0, flow[t]) for t in k])
 
 
 def test_an_unresolved_finding_of_the_load_model_alone_needs_a_load_clear_of_its_fit_error():

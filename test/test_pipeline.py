@@ -432,3 +432,32 @@ def test_a_new_alarm_on_a_fin_does_not_reopen_its_resolved_fault(trained):
     other = _monitor(trained)                         # a deflection the other way is no such evidence
     other.latch.update(100.0, FaultEvent.make(FaultType.DEFLECTION, 'port', 100.0, direction_of('port', 1), 6.8))
     assert other._typed(130.0, found, tf).type is None
+
+
+def test_an_unresolved_lost_blade_finding_resolves_once_its_command_moves_on(trained):
+    """The current rules find starboard's blade unloaded at one command (20 deg, 16 s: lost, or
+    stuck at zero lift there), then the command moves to 8 deg and the blade still carries
+    nothing: lost. The finding's own offset (-20 deg, held from when it was found) is not fed back
+    as a diagnosed offset, which would put the blade's two readings on opposite sides of zero lift
+    and never let it be judged again."""
+    from types import SimpleNamespace
+
+    from rudder_fd.faults import FaultType
+
+    mon = _monitor(trained)
+    idle = np.array(mon._current._idle)
+    events = []
+    for k in range(260):
+        t = 0.1 * k
+        starboard = 20.0 if t < 16.0 else 8.0
+        tf = SimpleNamespace(commands=np.radians([0.0, 0.0, 0.0, starboard]), flow=np.zeros(4),
+                             currents=idle.copy(), speed=2.0)        # port at 0 deg: no pair test
+        ev = mon._current_event(t, tf)
+        mon.latch.update(t, ev, judged=True)
+        events.append(ev)
+    open_ = [e for e in events if e is not None and e.type is None]
+    assert open_ and open_[0].fin == 'starboard' and set(open_[0].candidates) == {FaultType.BLADE_OFF,
+                                                                                  FaultType.DEFLECTION}
+    assert all(e.offset_deg_est == pytest.approx(-20.0) for e in open_)      # where it was found
+    assert open_[0].t_detect_s < 16.0
+    assert events[-1] is not None and events[-1].type is FaultType.BLADE_OFF and events[-1].fin == 'starboard'

@@ -43,11 +43,13 @@ JUDGED_AGE_HOLDS = 4.0
 a fast manoeuvre (a yaw oscillation after a lost rudder blade) most ticks are transients or
 beyond the pair test's angles, and the few judged ones between them still add up."""
 
-#: Where the pair test does not apply, the load model judges a blade only once the fin's inflow
-#: estimate has held within this many degrees (peak to peak) for this many seconds: the estimate's
+#: Where the pair test does not apply, the load model takes the fin's inflow estimate as it is
+#: once it has held within this many degrees (peak to peak) for this many seconds: the estimate's
 #: sway and heave are 5 s means (``FLOW_TIME_S``), so after a hard manoeuvre it lags the water by
-#: several degrees. Chosen, not tuned: the time is the inflow's time constant (s), the spread
-#: (deg) under the 3 deg a blade judged alone must be loaded by.
+#: several degrees; while it swings, any inflow within its range widened by that range is
+#: possible (``CurrentFaultDetector._inflow_readings``). Chosen, not tuned: the time is the
+#: inflow's time constant (s), the spread (deg) under the 3 deg a blade judged alone must be
+#: loaded by.
 MODEL_STEADY_S = 5.0
 MODEL_STEADY_DEG = 2.0
 #: A gap of this many seconds between ticks (stale inputs; ten ticks at the 10 Hz monitor rate)
@@ -103,8 +105,9 @@ class CurrentFaultDetector:
       (a roll loop commands it apart, or the partner cannot say), the load model judges the
       blade alone, but only where it is loaded by ``model_min_angle_deg`` or more under every
       reading of its angle (its command, with and without a known offset, with and without all
-      its inflow; the smallest sets the expected load) and the inflow estimate is steady
-      (:data:`MODEL_STEADY_S`). A tick only counts when the expected load is clearly
+      its inflow; the smallest sets the expected load); while the inflow estimate swings
+      (:data:`MODEL_STEADY_S`), under every inflow within its recent range widened by that range,
+      so only a blade commanded well beyond the manoeuvre's inflow is judged. A tick only counts when the expected load is clearly
       measurable: ``min_expected_sigmas`` times the current sensor's fitted noise. The
       unresolved finding (unloaded at one command) needs more where the load model alone set
       the expected load (no comparable partner): that many times the fit's residual spread
@@ -321,10 +324,10 @@ class CurrentFaultDetector:
                     # no comparable partner (a roll loop commands the pair apart, or the partner
                     # cannot say): the load model judges a blade clearly loaded whatever share of
                     # the inflow its load follows (the fitted share is a compromise over flights)
-                    inflow = 0.0 if flow is None else float(flow[i])
-                    angles = [a + f for a in {cmd, cmd + known} for f in (0.0, inflow)]
-                    least = min(abs(a) for a in angles)
-                    if (self._flow_steady(i) and least >= self.model_min_angle_rad
+                    inflows = self._inflow_readings(i, 0.0 if flow is None else float(flow[i]))
+                    angles = [a + f for a in {cmd, cmd + known} for f in inflows]
+                    least = min(abs(a) for a in angles) if angles else 0.0
+                    if (least >= self.model_min_angle_rad
                             and (all(a > 0 for a in angles) or all(a < 0 for a in angles))):
                         expected = self._gain[i] * v2 * least
                         judged = math.isfinite(expected) and expected >= self._floor[i]
@@ -399,6 +402,24 @@ class CurrentFaultDetector:
                 and amps - self._idle[j] <= (PARTNER_LOAD_MARGIN * self._gain[j] * v2 * abs(blade)
                                              + self._floor[j])
                 and (self._state[j] is None or self._state[j].type is not FaultType.JAM))
+
+    def _inflow_readings(self, i: int, inflow: float) -> tuple[float, ...]:
+        """The inflow angles (rad) fin ``i``'s blade may meet, for the load model judging it
+        alone: none at all, or the estimate's, once it has held steady (:meth:`_flow_steady`);
+        while it swings, anything within the estimate's range over the last
+        :data:`MODEL_STEADY_S` widened by that range on either side (the estimate lags the water
+        by about as much as it moved over its own time constant), so only a blade commanded well
+        beyond any inflow of the manoeuvre is judged (a lost rudder blade driven to the fin limit
+        in a zigzag). Empty: not known long enough."""
+        if self._flow_steady(i):
+            return (0.0, inflow)
+        track = self._flows[i]
+        flows = [f for _, f in track]
+        if (track[-1][0] - track[0][0] < MODEL_STEADY_S - 1.5 / self.rate_hz
+                or not all(math.isfinite(f) for f in flows)):
+            return ()
+        lo, hi = min(flows), max(flows)
+        return (0.0, 2 * lo - hi, 2 * hi - lo)
 
     def _flow_steady(self, i: int) -> bool:
         """Fin ``i``'s inflow estimate has held within :data:`MODEL_STEADY_DEG` for

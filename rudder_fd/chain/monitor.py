@@ -332,6 +332,8 @@ class Monitor:
         self._blade = BladeLoadEvidence(cfg.rate_hz)
         self._unloaded = (UnloadedLevelEvidence(cfg.rate_hz, min(load_model.idle_a), load_model.noise_a)
                           if self._current is not None and load_model is not None else None)
+        # ((fin, onset), offset (deg)): where the current rules' unresolved finding put a stuck blade
+        self._stuck: tuple[tuple[str, float], float] | None = None
         nan4 = (math.nan,) * 4
         self.diagnosis = Diagnosis(0.0, Status.WARMUP, None, (), nan4, nan4)
         self.ticks = 0
@@ -361,6 +363,7 @@ class Monitor:
         self.isolator.reset()
         self.resolver.reset()
         self._reset_blade_evidence()
+        self._stuck = None
 
     def step(self, sample: Sample) -> Diagnosis:
         """Take one sample; run every monitor tick it completes; return the current diagnosis.
@@ -488,8 +491,14 @@ class Monitor:
         latched = self.latch.latched
         known = np.zeros(len(FINS))
         offset = None
+        # the current rules' own unresolved finding is no diagnosed offset: its span test tells a
+        # lost blade from one stuck at zero lift by the commands alone (fed back, the finding's
+        # offset would put the blade at zero lift, or the two readings of its angle on opposite
+        # sides of it, and the blade would never be judged again)
+        own = (self._stuck is not None and latched is not None and not latched.resolved
+               and (latched.fin, latched.offset_deg_est) == (self._stuck[0][0], self._stuck[1]))
         if (latched is not None and FaultType.DEFLECTION in latched.candidates
-                and latched.offset_deg_est is not None):
+                and latched.offset_deg_est is not None and not own):
             offset = latched.offset_deg_est
             decided = (None if latched.resolved or latched.direction is None else
                        self.resolver.decided_offset(latched.fin, int(sign_of(latched.fin, latched.direction))))
@@ -508,9 +517,16 @@ class Monitor:
             return event
         i = FINS.index(event.fin)
         if not evidence[i].resolved:
-            # unloaded at one command only: lost, or stuck where it makes no lift (an offset of
-            # minus its angle of attack)
-            stuck = -math.degrees(tf.commands[i] + tf.flow[i])
+            # unloaded at one command only: lost, or stuck where it made no lift when found (an
+            # offset of minus its angle of attack then). A stuck blade keeps that offset as the
+            # command moves on; taken afresh each tick, it would follow the command, put the
+            # blade at zero lift at every command and keep the current rules from ever seeing
+            # the span that tells a lost blade (remus100_roll dev: a lost starboard blade swung
+            # 0-30 deg for 60 s and stayed unresolved)
+            found = (event.fin, evidence[i].onset_s)
+            if self._stuck is None or self._stuck[0] != found:
+                self._stuck = (found, -math.degrees(tf.commands[i] + tf.flow[i]))
+            stuck = self._stuck[1]
             return FaultEvent.unresolved((FaultType.BLADE_OFF, FaultType.DEFLECTION), event.fin, t,
                                          direction_of(event.fin, 1 if stuck > 0 else -1), stuck)
         if offset is not None and event.fin == latched.fin:

@@ -467,6 +467,8 @@ def test_while_the_inflow_swings_the_load_model_judges_a_blade_commanded_beyond_
     found = [s[3] for s in states if s[3] is not None]
     assert found and found[-1].type is FaultType.BLADE_OFF and found[-1].resolved
     assert all(s[2] is None for s in states)
+    judged = [round(w[2] * RATE) for w in det._window[3]]
+    assert judged and all(abs(np.degrees(cmd[t, 3])) >= 12.0 + 3.0 for t in judged)   # beyond the widened swing
     # the same zigzag with the old rule (the model judges only a steady inflow): never found
     held = CurrentFaultDetector(RATE, stall_a=2.5, load_model=MODEL, partners=(1, 0, 3, 2))
     held._inflow_readings = lambda i, inflow: (0.0, inflow) if held._flow_steady(i) else ()

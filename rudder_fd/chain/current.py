@@ -107,14 +107,15 @@ class CurrentFaultDetector:
       reading of its angle (its command, with and without a known offset, with and without all
       its inflow; the smallest sets the expected load); while the inflow estimate swings
       (:data:`MODEL_STEADY_S`), under every inflow within its recent range widened by that range,
-      so only a blade commanded well beyond the manoeuvre's inflow is judged. A tick only counts when the expected load is clearly
-      measurable: ``min_expected_sigmas`` times the current sensor's fitted noise. The
-      unresolved finding (unloaded at one command) needs more where the load model alone set
-      the expected load (no comparable partner): that many times the fit's residual spread
-      too (``residual_std_a``: near a fin's trim angle the fit is only that good). Ticks
-      within ``transient_s`` of a command change larger than ``transient_deg`` are skipped
-      (the start spike is there even without a blade, and the servo has not reached the
-      command yet). Once detected, the finding stands until the judged ticks contradict it.
+      so only a blade commanded well beyond the manoeuvre's inflow is judged. A tick only counts
+      when the expected load is clearly measurable: ``min_expected_sigmas`` times the current
+      sensor's fitted noise. The unresolved finding (unloaded at one command) needs more where
+      the load model alone set the expected load (no comparable partner): that many times the
+      fit's residual spread too (``residual_std_a``: near a fin's trim angle the fit is only
+      that good). Ticks within ``transient_s`` of a command change larger than
+      ``transient_deg`` are skipped (the start spike is there even without a blade, and the
+      servo has not reached the command yet). Once detected, the finding stands until the
+      judged ticks contradict it.
 
     Parameters
     ----------

@@ -363,7 +363,6 @@ class Monitor:
         self.isolator.reset()
         self.resolver.reset()
         self._reset_blade_evidence()
-        self._stuck = None
 
     def step(self, sample: Sample) -> Diagnosis:
         """Take one sample; run every monitor tick it completes; return the current diagnosis.
@@ -393,6 +392,7 @@ class Monitor:
                 self.latch.restart()
                 if self._current is not None:
                     self._current.reset()
+                self._stuck = None      # with the current rules' findings it belongs to
         if frame.stale:
             if self.diagnosis.status is not Status.STALE:
                 self.reset()
@@ -494,11 +494,10 @@ class Monitor:
         # the current rules' own unresolved finding is no diagnosed offset: its span test tells a
         # lost blade from one stuck at zero lift by the commands alone (fed back, the finding's
         # offset would put the blade at zero lift, or the two readings of its angle on opposite
-        # sides of it, and the blade would never be judged again)
-        own = (self._stuck is not None and latched is not None and not latched.resolved
-               and (latched.fin, latched.offset_deg_est) == (self._stuck[0][0], self._stuck[1]))
+        # sides of it, and the blade would never be judged again). An offset the isolator decided
+        # is one, and is fed back
         if (latched is not None and FaultType.DEFLECTION in latched.candidates
-                and latched.offset_deg_est is not None and not own):
+                and latched.offset_deg_est is not None):
             offset = latched.offset_deg_est
             decided = (None if latched.resolved or latched.direction is None else
                        self.resolver.decided_offset(latched.fin, int(sign_of(latched.fin, latched.direction))))
@@ -507,7 +506,11 @@ class Monitor:
                 # the live estimate of a lost blade follows its command (its blade would then
                 # always sit at zero lift, and the current could never tell)
                 offset = decided
-            known[FINS.index(latched.fin)] = math.radians(offset)
+            elif (not latched.resolved and self._stuck is not None
+                  and (latched.fin, offset) == (self._stuck[0][0], self._stuck[1])):
+                offset = None            # the current rules' own finding: no diagnosed offset
+            if offset is not None:
+                known[FINS.index(latched.fin)] = math.radians(offset)
         # a fault latched before a restart of time is re-checked: its offset is not confirmed, and
         # the load model alone must not judge a blade by it
         evidence = self._current.update(t, tf.currents, tf.commands, tf.speed, tf.flow, known,
@@ -524,9 +527,11 @@ class Monitor:
             # the span that tells a lost blade (remus100_roll dev: a lost starboard blade swung
             # 0-30 deg for 60 s and stayed unresolved)
             found = (event.fin, evidence[i].onset_s)
-            if self._stuck is None or self._stuck[0] != found:
-                self._stuck = (found, -math.degrees(tf.commands[i] + tf.flow[i]))
-            stuck = self._stuck[1]
+            stuck = -math.degrees(tf.commands[i] + tf.flow[i])
+            if self._stuck is not None and self._stuck[0] == found:
+                stuck = self._stuck[1]
+            elif math.isfinite(stuck):
+                self._stuck = (found, stuck)
             return FaultEvent.unresolved((FaultType.BLADE_OFF, FaultType.DEFLECTION), event.fin, t,
                                          direction_of(event.fin, 1 if stuck > 0 else -1), stuck)
         if offset is not None and event.fin == latched.fin:

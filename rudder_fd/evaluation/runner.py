@@ -314,7 +314,8 @@ def evaluate(options: Options, work: Path, out: Path, log: Callable[[str], None]
     log(f'[train] {len(configs)} vehicle variant(s), {epochs} epochs')
     bag_tasks = [(train_bags_task, (c.name, str(work), options.quick),
                   work / 'results' / 'train_bags' / f'{c.name}.json',
-                  _key('train bags', sim_hash, c.name, options.quick)) for c in configs]
+                  # SIM_STAMP: bags made before the stamp existed are made (stamped) here, once
+                  _key('train bags', sim_hash, SIM_STAMP, c.name, options.quick)) for c in configs]
     _run_all(bag_tasks, options.workers, log)       # first, so no two trainings simulate the same bag
     train_tasks = []
     for c in configs:

@@ -434,7 +434,8 @@ def test_a_pair_commanded_apart_is_judged_by_the_load_model():
     assert all(s[3] is None for s in states)
     assert not det._flow_steady(3)
     steady = CurrentFaultDetector(RATE, stall_a=2.5, load_model=MODEL, partners=(1, 0, 3, 2))
-    states = [steady.update(k / RATE, lost[k], cmd[k], 2.0, [np.radians(1.0)] * 4) for k in range(n)]
+    # a steady inflow of -1 deg: the load angle spans 4-10 deg, more than half its largest value
+    states = [steady.update(k / RATE, lost[k], cmd[k], 2.0, [np.radians(-1.0)] * 4) for k in range(n)]
     assert states[-1][3] is not None and states[-1][3].resolved
     gap = [np.radians(1.0)] * 4
     steady.update(n / RATE, lost[0], cmd[0], 2.0, [math.nan] * 4)     # an inflow the tick could not compute
@@ -550,3 +551,31 @@ def test_the_load_model_alone_never_overrules_or_outguesses_the_pair():
     det = CurrentFaultDetector(RATE, stall_a=2.5, load_model=MODEL, partners=(1, 0, 3, 2))
     states = [det.update(k / RATE, cur[k], apart[k], 2.0, None, None, model_alone=False) for k in range(n)]
     assert all(s[3] is None for s in states)
+
+
+def test_a_pair_moving_together_is_compared_in_its_transients():
+    """A yaw oscillation after a lost rudder blade: the pair is commanded alike, 0-30 deg and back
+    every 4 s, so nearly every tick lies within 0.5 s of a command change of more than 1 deg and
+    no tick is quiet. Both servos draw the same rate and start currents; the lost blade's adds
+    to its idle only, its sound partner's to its load. Compared tick by tick all the same, the
+    blade is found lost; a sound pair in the same oscillation never is."""
+    rng = np.random.default_rng(12)
+    n = 400
+    t = np.arange(n) / RATE
+    cmd = np.zeros((n, 4))
+    cmd[:, 0] = cmd[:, 1] = np.radians(15.0 - 15.0 * np.cos(2 * np.pi * t / 4.0))   # top and bottom
+    moving = np.zeros((n, 4))
+    moving[1:] = 0.01 * np.abs(np.diff(cmd, axis=0)) / np.radians(1.0)          # rate current (A)
+    sound = IDLE + moving + GAIN * 4.0 * np.abs(cmd) + rng.normal(0.0, 0.01, (n, 4))
+    mask = transient_mask(cmd, RATE)
+    assert mask[20:, 0].mean() >= 0.85                                             # hardly a quiet tick
+    det = CurrentFaultDetector(RATE, stall_a=2.5, load_model=MODEL, partners=(1, 0, 3, 2))
+    assert all(s == (None,) * 4 for s in _run(det, sound, cmd))
+    lost = sound.copy()
+    lost[:, 0] = IDLE + moving[:, 0] + rng.normal(0.0, 0.01, n)                 # the top blade gone
+    det = CurrentFaultDetector(RATE, stall_a=2.5, load_model=MODEL, partners=(1, 0, 3, 2))
+    states = _run(det, lost, cmd)
+    found = next(k for k, s in enumerate(states) if s[0] is not None)
+    assert states[found][0].type is FaultType.BLADE_OFF and states[found][0].resolved
+    assert found <= 60                                                             # within 6 s
+    assert all(s[1] is None for s in states)                                      # bottom, sound

@@ -65,6 +65,36 @@ def test_a_moving_command_is_not_held_against_a_lagging_estimate():
     assert seen[-1] == (FaultType.BLADE_OFF,)
 
 
+def _turn(r, offset_of, n=120):
+    """A turn 1 s after the decision: the starboard command steps from 3 to 11 deg and the
+    inflow, its slow part, from 1.5 to -1.5 deg, so the fin's angle of attack moves 5 deg, not
+    8. ``offset_of(angle of attack)`` gives where the estimate settles; it follows with a 1.5 s
+    lag (a mean roll balance)."""
+    offset, seen = offset_of(4.5), []
+    for k in range(n):
+        cmd, flow = (3.0, 1.5) if k < 10 else (11.0, -1.5)
+        offset += (offset_of(cmd + flow) - offset) / (1.5 * RATE)
+        r.observe((0.0, 0.0, 0.0, cmd), (0.0, 0.0, 0.0, flow))
+        seen.append(r.decide(k / RATE, 'starboard', -1, offset, cmd, r.steady_flow('starboard'), False))
+    return seen
+
+
+def test_in_a_turn_a_lost_blade_is_judged_by_its_angle_of_attack_not_its_command():
+    """The lagging estimate of a lost blade is still near its old offset when the command has
+    held its 8 deg travel for settle_s: against the command it "stayed" (a deflection, the wrong
+    action), against the 5 deg the angle of attack moved it followed."""
+    seen = _turn(resolver(), lambda a: -a)
+    assert (FaultType.DEFLECTION,) not in seen
+    assert seen[-1] == (FaultType.BLADE_OFF,)
+    assert seen.index((FaultType.BLADE_OFF,)) <= 40
+
+
+def test_in_a_turn_a_stuck_offset_stays_a_deflection():
+    seen = _turn(resolver(), lambda a: -4.5)
+    assert (FaultType.BLADE_OFF,) not in seen
+    assert seen[-1] == (FaultType.DEFLECTION,)
+
+
 def _waves(r, offset_of, n=400, seed=3, flow_swing=1.5, flow_phase=1.2):
     """Drive ``r`` with a starboard command swinging 3 deg around 3.6 deg in waves (8 s period)
     and the front end's slow inflow (1.5 deg, what is left of a 6 deg wave swing);
@@ -121,22 +151,6 @@ def test_motion_evidence_only_narrows_an_open_verdict():
     assert cands == {FaultType.BLADE_OFF}
     TypeResolver._settle_on(cands, stays=True)
     assert cands == {FaultType.BLADE_OFF}
-
-
-def test_the_decided_offset_is_the_decision_s_on_its_fin_and_sign_and_outlives_the_alarm():
-    r = resolver()
-    r.observe((0.0, 0.0, 4.0, 0.0))
-    r.decide(0.0, 'port', -1, -6.8, 4.0, 0.0, blade_loaded=False)
-    r.observe((0.0, 0.0, 7.0, 0.0))
-    r.decide(0.1, 'port', -1, -9.5, 7.0, 0.0, blade_loaded=False)        # the live estimate moves on
-    assert r.decided_offset('port', -1) == -6.8
-    r.release()                                                          # the alarm dropped
-    assert r.decided_offset('port', -1) == -6.8
-    assert r.decided_offset('port', 1) is None and r.decided_offset('starboard', -1) is None
-    r.decide(0.2, 'port', 1, 5.0, 7.0, 0.0, blade_loaded=False)          # another decision
-    assert r.decided_offset('port', -1) is None and r.decided_offset('port', 1) == 5.0
-    r.reset()
-    assert r.decided_offset('port', 1) is None
 
 
 def test_where_the_autopilot_holds_roll_a_lost_blade_is_judged_by_the_angle_it_had_before():

@@ -30,11 +30,12 @@ measurable, no start transient): averaging over them keeps the current sensor's 
 the verdict."""
 
 SPAN_SHARE = 0.5
-"""A lost blade must read unloaded while its command spans this share of its largest angle
-(or ``blade_span_deg`` if more): a blade stuck where it has no lift at command ``c0`` reads a
-tick load below ``r = blade_off_ratio`` times the expected only for commands between
-``c0 / (1 + r)`` and ``c0 / (1 - r)``, a span of ``2 r / (1 + r)`` (0.26 for r = 0.15) of the
-largest of them; about twice that, since the inflow the sensors cannot see and the
+"""A lost blade must read unloaded while its load angle (:meth:`CurrentFaultDetector.load_angle`:
+the command plus the fitted share of the inflow, which the expected load follows) spans this
+share of its largest value (or ``blade_span_deg`` if more): a blade stuck where it has no lift
+at load angle ``a0`` reads a tick load below ``r = blade_off_ratio`` times the expected only for
+angles between ``a0 / (1 + r)`` and ``a0 / (1 - r)``, a span of ``2 r / (1 + r)`` (0.26 for
+r = 0.15) of the largest of them; about twice that, since the inflow the sensors cannot see and the
 current's noise widen it (a deflected fin held near zero angle of attack by the autopilot's
 compensation read unloaded over 0.4 of its command on the development set)."""
 
@@ -89,8 +90,8 @@ class CurrentFaultDetector:
       within ``JUDGED_AGE_HOLDS * blade_off_hold_s``) the measured *load* current ``I - c0``
       sums to less than ``blade_off_ratio`` times the load the fin should carry (a blade
       deflected to near zero angle of attack still carries a little; a lost one none), and
-      keeps doing so while the command spans ``blade_span_deg`` (or :data:`SPAN_SHARE` of its
-      angle); held ``blade_long_s`` without the span, the finding is unresolved. What the fin should carry comes
+      keeps doing so while its load angle spans ``blade_span_deg`` (or :data:`SPAN_SHARE` of
+      it); held ``blade_long_s`` without the span, the finding is unresolved. What the fin should carry comes
       from its pair partner (the fin the autopilot moves with it): that fin's load scaled by
       the two blades' angles of attack, since both see the same water and flow the sensors
       cannot see (currents, waves) moves both alike. Both blades must be clearly loaded
@@ -136,9 +137,9 @@ class CurrentFaultDetector:
         test applies
     model_min_angle_deg : with partners, where the pair cannot be compared, the load model judges
         a blade at this load angle or more (deg); None: there only the pair test judges
-    blade_span_deg, blade_long_s : the missing load must hold while the fin's command spans
-        this much (deg; or :data:`SPAN_SHARE` of its largest angle if more): a blade stuck near
-        zero angle of attack looks unloaded too, but only near that command. Held this long (s)
+    blade_span_deg, blade_long_s : the missing load must hold while the fin's load angle spans
+        this much (deg; or :data:`SPAN_SHARE` of its largest value if more): a blade stuck near
+        zero angle of attack looks unloaded too, but only near that angle. Held this long (s)
         without the span, the finding is unresolved (``resolved=False``)
     """
 
@@ -212,7 +213,7 @@ class CurrentFaultDetector:
         self._prev_cmd: list[float | None] = [None] * n
         self._quiet_from = [-math.inf] * n      # first time past the last transient (s)
         self._jam_onset: list[float | None] = [None] * n
-        self._unloaded: list[list[float] | None] = [None] * n    # [since (s), command min, max (rad)]
+        self._unloaded: list[list[float] | None] = [None] * n    # [since (s), load angle min, max (rad)]
         # the judged ticks: (measured load (A), expected load (A), t (s), clear of the model's fit error)
         self._window: list[deque[tuple[float, float, float, bool]]] = [
             deque(maxlen=self._needed) for _ in range(n)]
@@ -302,18 +303,24 @@ class CurrentFaultDetector:
                 other, other_cmd = float(currents[j]), float(commands[j])
                 partner_blade = self.load_angle(j, other_cmd, flow)
                 b = abs(other_cmd)
-                partner_ok = (t >= self._quiet_from[j] - _EPS_S and b >= self.partner_min_angle_rad
-                              and self._partner_sound(j, other, partner_blade, v2))
-                if partner_ok and quiet:
+                partner_ok = b >= self.partner_min_angle_rad and self._partner_sound(j, other, partner_blade, v2)
+                both_quiet = quiet and t >= self._quiet_from[j] - _EPS_S
+                close = abs(other_cmd - cmd) <= max(self.partner_rad, self.partner_share * b)
+                # commanded alike (no offset known), the two servos move alike: a transient's start
+                # and rate currents add to both alike, and can only make a lost blade look loaded,
+                # so such a tick compares as well as a quiet one (a yaw oscillation after a lost
+                # rudder blade leaves few quiet ticks: remus100 dev, a lost port blade never judged)
+                together = close and known == 0.0 and math.isfinite(amps)
+                if partner_ok and (both_quiet or together):
                     load_j = other - self._idle[j]
-                    self._pair[i] = (amps - self._idle[i], load_j / max(abs(partner_blade), 1e-3))
+                    if both_quiet:
+                        self._pair[i] = (amps - self._idle[i], load_j / max(abs(partner_blade), 1e-3))
                     # both fins see the same water: commanded alike, they carry alike whatever the
                     # inflow the sensors cannot see; a known offset scales by the angles of attack
-                    close = abs(other_cmd - cmd) <= max(self.partner_rad, self.partner_share * b)
                     lo, hi = sorted((abs(blade), abs(partner_blade)))
-                    # scaling by the angles needs both clear of stall; commanded alike, both
-                    # blades meet the same water and stall alike, up to the fin limit
-                    alike = (blade * partner_blade > 0 and hi <= self.max_angle_ratio * lo
+                    # scaling by the angles needs both clear of stall and of transients; commanded
+                    # alike, both blades meet the same water and stall alike, up to the fin limit
+                    alike = (both_quiet and blade * partner_blade > 0 and hi <= self.max_angle_ratio * lo
                              and b <= self.partner_max_angle_rad)
                     own = (load_j if known == 0.0 and close
                            else load_j * abs(blade) / max(abs(partner_blade), 1e-3))
@@ -345,11 +352,12 @@ class CurrentFaultDetector:
             if ratio < self.blade_off_ratio:
                 run = self._unloaded[i]
                 if run is None:
-                    run = self._unloaded[i] = [window[0][2], cmd, cmd]
+                    run = self._unloaded[i] = [window[0][2], blade, blade]
                 if amps - self._idle[i] < self.blade_off_ratio * expected:
-                    # the commands at which the blade itself read unloaded (the window's mean
-                    # still remembers the ticks before a command step)
-                    run[1], run[2] = min(run[1], cmd), max(run[2], cmd)
+                    # the load angles at which the blade itself read unloaded (the window's mean
+                    # still remembers the ticks before a command step): the angle, not the
+                    # command, since a turn's inflow can take back the command's travel or add to it
+                    run[1], run[2] = min(run[1], blade), max(run[2], blade)
                 # a lost blade carries nothing at any command; a blade stuck near zero angle of
                 # attack carries load again once its command moves: the verdict needs the span,
                 # and held this long at one command it stays open between the two
@@ -373,7 +381,7 @@ class CurrentFaultDetector:
     def _span_in_transient(self, i: int, amps: float, cmd: float, blade: float,
                            currents: Sequence[float] | np.ndarray, commands: Sequence[float] | np.ndarray,
                            flow: Sequence[float] | None, v2: float) -> None:
-        """Widen fin ``i``'s unloaded run by this transient tick's command if the blade reads
+        """Widen fin ``i``'s unloaded run by this transient tick's load angle if the blade reads
         unloaded against a clearly loaded pair partner moving with it (a zigzag at the fin limit
         rests only at the limit: the judged ticks alone never see the span). It only widens a
         run the judged ticks started, so it can resolve a finding, never start one. The partner
@@ -393,7 +401,7 @@ class CurrentFaultDetector:
         load = amps - self._idle[i]
         if own >= self._floor[i] and load < self.blade_off_ratio * own and load < self._floor[i]:
             run = self._unloaded[i]
-            run[1], run[2] = min(run[1], cmd), max(run[2], cmd)
+            run[1], run[2] = min(run[1], blade), max(run[2], blade)
 
     def _partner_sound(self, j: int, amps: float, blade: float, v2: float) -> bool:
         """Partner ``j`` (drawing ``amps`` at load angle ``blade``, rad) can be a blade's

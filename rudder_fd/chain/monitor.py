@@ -484,33 +484,25 @@ class Monitor:
     def _current_event(self, t: float, tf: Any) -> FaultEvent | None:
         """The most severe current-based finding of this tick (jam > blade off), or None.
 
-        A diagnosed stuck offset (resolved, or still open between offset and lost blade) tells the
-        current rules where its blade sits. A lost-blade finding on a fin whose diagnosed offset
-        puts its blade near zero angle of attack is explained by both: it stays unresolved.
+        A diagnosed stuck offset tells the current rules where its blade sits. A lost-blade
+        finding on a fin whose diagnosed offset puts its blade near zero angle of attack is
+        explained by both: it stays unresolved. An offset still open between a stuck offset and a
+        lost blade is not fed back: it is the isolator's estimate of where a lost blade's zero
+        lift lies, so it put the blade at zero lift at the very commands the autopilot held, and
+        the current rules could only judge it once the command moved far from there (sailfish210,
+        development families: lost elevator blades stayed open 20 s and more while the partner
+        drew four times their current). The current rules' span test tells a blade stuck at zero
+        lift from a lost one without it.
         """
         latched = self.latch.latched
         known = np.zeros(len(FINS))
         offset = None
-        # the current rules' own unresolved finding is no diagnosed offset: its span test tells a
-        # lost blade from one stuck at zero lift by the commands alone (fed back, the finding's
-        # offset would put the blade at zero lift, or the two readings of its angle on opposite
-        # sides of it, and the blade would never be judged again). An offset the isolator decided
-        # is one, and is fed back
-        if (latched is not None and FaultType.DEFLECTION in latched.candidates
+        # only a resolved stuck offset is fed back: an open one (against a lost blade, the
+        # isolator's or the current rules' own unresolved finding) would put the blade at zero lift
+        if (latched is not None and latched.resolved and FaultType.DEFLECTION in latched.candidates
                 and latched.offset_deg_est is not None):
             offset = latched.offset_deg_est
-            decided = (None if latched.resolved or latched.direction is None else
-                       self.resolver.decided_offset(latched.fin, int(sign_of(latched.fin, latched.direction))))
-            if decided is not None:
-                # open between a stuck offset and a lost blade: a stuck offset does not move, while
-                # the live estimate of a lost blade follows its command (its blade would then
-                # always sit at zero lift, and the current could never tell)
-                offset = decided
-            elif (not latched.resolved and self._stuck is not None
-                  and (latched.fin, offset) == (self._stuck[0][0], self._stuck[1])):
-                offset = None            # the current rules' own finding: no diagnosed offset
-            if offset is not None:
-                known[FINS.index(latched.fin)] = math.radians(offset)
+            known[FINS.index(latched.fin)] = math.radians(offset)
         # a fault latched before a restart of time is re-checked: its offset is not confirmed, and
         # the load model alone must not judge a blade by it
         evidence = self._current.update(t, tf.currents, tf.commands, tf.speed, tf.flow, known,

@@ -25,10 +25,11 @@ Evidence that settles it, as it arrives:
 * motion: once the fin's command has moved by :attr:`ResolutionConfig.move_deg` since the
   decision and held there, or keeps swinging (waves, the pitch loop at work) so that the
   offset estimate can be regressed on it, a deflection keeps its apparent offset while a
-  lost blade's or a jam's follows the command; this needs an offset estimate that follows
-  the motion (roll free of the autopilot and fin lift known). The estimate is a mean roll
-  balance and lags the blade, so nothing is judged while the command jumps; the inflow it is
-  compared with takes sway and heave by their slow part
+  jam's follows the command and a lost blade's the fin's angle of attack (command plus
+  inflow: in a turn the inflow can take back much of the command's travel); this needs an
+  offset estimate that follows the motion (roll free of the autopilot and fin lift known).
+  The estimate is a mean roll balance and lags the blade, so nothing is judged while the
+  command jumps; the inflow it is compared with takes sway and heave by their slow part
   (:data:`~rudder_fd.chain.features.FLOW_TIME_S`).
 
 A large offset far from the zero-lift one on a fin whose command has not travelled that
@@ -57,7 +58,8 @@ class ResolutionConfig:
         estimate's error: a few tenths of a degree of roll residual are one to two degrees of
         offset on the shipped vehicles; the inflow estimate adds about one more)
     travel_span_s : how far back the command's range is looked at for the jam hypothesis (s)
-    move_deg : command travel after the decision that lets motion settle the type (deg)
+    move_deg : command travel after the decision that lets motion settle the type (deg); for
+        the lost-blade hypothesis the angle of attack must have travelled as far too
     settle_s : the command must have stayed at least ``move_deg`` beyond where it was at the
         decision (on one side) this long before the travel is judged, its mean over that time
         taken as the travel (s): the offset estimate is a mean roll balance, which lags the blade
@@ -119,6 +121,7 @@ class _Open:
     t0: float
     offset0: float | None      # deg
     command0: float            # deg
+    flow0: float               # the fin's inflow angle at the decision (deg)
     candidates: set[FaultType]
     stuck_deg: float | None = None   # where a jam would hold the blade (deg)
     against: dict[FaultType, int] | None = None   # ticks on end the estimate contradicted each
@@ -154,13 +157,11 @@ class TypeResolver:
         self._settle = max(1, round(cfg.settle_s * rate_hz))
         self._rate = float(rate_hz)
         self._open: _Open | None = None
-        self._last: tuple[str, int, float | None] | None = None
         self._flow: list[float] | None = None
 
     def reset(self) -> None:
         self._commands.clear()
         self._open = None
-        self._last = None
         self._flow = None
 
     def observe(self, commands_deg: tuple[float, ...], flow_deg: tuple[float, ...] | None = None) -> None:
@@ -198,12 +199,6 @@ class TypeResolver:
         return (offset_deg * zero_lift > 0
                 and abs(offset_deg) <= self.config.lost_blade_ratio * abs(zero_lift) + self.tolerance(offset_deg))
 
-    def decided_offset(self, fin: str, sign: int) -> float | None:
-        """The offset estimate (deg) at the latest decision on ``fin`` and ``sign`` (kept after
-        :meth:`release`, until a decision on another fin or sign, or :meth:`reset`), or None."""
-        last = self._last
-        return None if last is None or last[:2] != (fin, sign) else last[2]
-
     @property
     def decided_at(self) -> float | None:
         """Time of the decision being resolved (s), or None."""
@@ -224,8 +219,7 @@ class TypeResolver:
         """
         op = self._open
         if op is None or (op.fin, op.sign) != (fin, sign):
-            self._last = (fin, sign, offset_deg)
-            op = self._open = _Open(fin, sign, t, offset_deg, command_deg,
+            op = self._open = _Open(fin, sign, t, offset_deg, command_deg, flow_deg,
                                     self._initial(fin, offset_deg, command_deg, flow_deg, attack_before_deg),
                                     None if offset_deg is None else command_deg + offset_deg, {},
                                     track=deque(maxlen=self._commands.maxlen))
@@ -248,12 +242,12 @@ class TypeResolver:
                                      not self.fits_lost_blade(offset_deg, command_deg, flow_deg))
                     if op.stuck_deg is not None:
                         self._contradict(op, FaultType.JAM, abs(command_deg + offset_deg - op.stuck_deg) > tol)
-                moved = self._held_travel(i, op)
-                if moved is not None and op.offset0 is not None:
-                    if abs(offset_deg - op.offset0) < abs(moved) / 2:      # the offset stayed: a stuck offset
-                        self._settle_on(cands, stays=True)
-                    elif abs(offset_deg - (op.offset0 - moved)) < abs(moved) / 2:
-                        self._settle_on(cands, stays=False)                # it followed the command
+                travels = self._travels(i, op, cands)
+                if travels and op.offset0 is not None:
+                    if abs(offset_deg - op.offset0) < min(abs(m) for m in travels) / 2:
+                        self._settle_on(cands, stays=True)                 # the offset stayed: a stuck offset
+                    elif any(abs(offset_deg - (op.offset0 - m)) < abs(m) / 2 for m in travels):
+                        self._settle_on(cands, stays=False)                # it followed the blade's angle
                 follows = self._follows(op)
                 if follows is not None:
                     self._settle_on(cands, stays=not follows)
@@ -302,6 +296,22 @@ class TypeResolver:
         n = min(self._settle, len(self._commands))
         recent = [self._commands[-k][i] for k in range(1, n + 1)]
         return bool(recent) and max(recent) - min(recent) <= self.config.move_deg
+
+    def _travels(self, i: int, op: _Open, cands: set[FaultType]) -> list[float]:
+        """How far (deg) the apparent offset of each candidate other than a deflection has moved
+        since the decision, where fin ``i``'s command has held its travel
+        (:meth:`_held_travel`): a jam's follows the command, a lost blade's its angle of attack
+        (command plus inflow: a turn can swing the inflow against the command). Only travels of at
+        least ``move_deg`` count: where the two angles moved less, the types look alike."""
+        moved = self._held_travel(i, op)
+        if moved is None:
+            return []
+        out = []
+        if FaultType.JAM in cands:
+            out.append(moved)
+        if FaultType.BLADE_OFF in cands:
+            out.append(moved + self.steady_flow(op.fin) - op.flow0)
+        return [m for m in out if abs(m) >= self.config.move_deg]
 
     def _held_travel(self, i: int, op: _Open) -> float | None:
         """Fin ``i``'s command travel since the decision (deg): its mean over the last

@@ -579,3 +579,58 @@ def test_a_pair_moving_together_is_compared_in_its_transients():
     assert states[found][0].type is FaultType.BLADE_OFF and states[found][0].resolved
     assert found <= 60                                                             # within 6 s
     assert all(s[1] is None for s in states)                                      # bottom, sound
+
+
+def _stuck_at_zero_lift(n=300, seed=13):
+    """A pair commanded alike at 4 deg; the starboard blade stuck where it makes no lift there
+    (it reads its idle current), the port blade sound."""
+    rng = np.random.default_rng(seed)
+    cmd = np.zeros((n, 4))
+    cmd[:, 2] = cmd[:, 3] = np.radians(4.0)
+    cur = IDLE + GAIN * 4.0 * np.abs(cmd) + rng.normal(0.0, 0.01, (n, 4))
+    cur[:, 3] = IDLE + rng.normal(0.0, 0.01, n)
+    return cmd, cur
+
+
+def test_an_inflow_estimate_that_moves_alone_does_not_span_a_blade_stuck_at_zero_lift():
+    """The command holds 4 deg while the inflow estimate drifts 5 deg (the estimate, not the
+    water: the stuck blade stays unloaded): the load angle spans 5 deg, the command none, and
+    the verdict stays open between a stuck offset and a lost blade."""
+    cmd, cur = _stuck_at_zero_lift()
+    n = len(cmd)
+    flow = np.radians(np.linspace(3.0, -2.0, n))
+    det = CurrentFaultDetector(RATE, stall_a=2.5, load_model=MODEL, partners=(1, 0, 3, 2))
+    states = [det.update(k / RATE, cur[k], cmd[k], 2.0, [flow[k]] * 4) for k in range(n)]
+    found = [s[3] for s in states if s[3] is not None]
+    assert found and not any(f.resolved for f in found)
+
+
+def test_a_command_step_s_first_tick_does_not_span_a_blade_stuck_at_zero_lift():
+    """At a step to 30 deg the first tick still reads the currents from before (the servos have
+    not moved): compared in the transient it reads unloaded, but its command is not where the
+    blade is, and it must not widen the span; after it, the stuck blade carries its load."""
+    cmd, cur = _stuck_at_zero_lift()
+    n = len(cmd)
+    step = 200
+    cmd[step:, 2] = cmd[step:, 3] = np.radians(30.0)
+    cur[step + 1:, 2] = IDLE + GAIN * 4.0 * np.radians(30.0)
+    cur[step + 1:, 3] = IDLE + GAIN * 4.0 * np.radians(26.0)
+    states = _run(CurrentFaultDetector(RATE, stall_a=2.5, load_model=MODEL, partners=(1, 0, 3, 2)), cur, cmd)
+    assert states[step - 1][3] is not None and not states[step - 1][3].resolved     # open at 4 deg
+    assert not any(s[3] is not None and s[3].resolved for s in states)
+
+
+def test_a_pair_with_different_inflows_is_not_commanded_alike():
+    """Commanded alike, but a roll rate gives the starboard fin 5 deg more inflow than port: the
+    two do not meet the same water, so a weak starboard load is not held against port's."""
+    rng = np.random.default_rng(14)
+    n = 300
+    cmd = np.zeros((n, 4))
+    cmd[:, 2] = cmd[:, 3] = np.radians(np.linspace(-6.0, -2.0, n))
+    flow = np.zeros(4)
+    flow[3] = np.radians(5.0)
+    angle = cmd + flow
+    cur = IDLE + GAIN * 4.0 * np.abs(angle) + rng.normal(0.0, 0.01, (n, 4))
+    det = CurrentFaultDetector(RATE, stall_a=2.5, load_model=MODEL, partners=(1, 0, 3, 2))
+    states = [det.update(k / RATE, cur[k], cmd[k], 2.0, flow) for k in range(n)]
+    assert all(s[3] is None for s in states)

@@ -30,9 +30,11 @@ measurable, no start transient): averaging over them keeps the current sensor's 
 the verdict."""
 
 SPAN_SHARE = 0.5
-"""A lost blade must read unloaded while its load angle (:meth:`CurrentFaultDetector.load_angle`:
-the command plus the fitted share of the inflow, which the expected load follows) spans this
-share of its largest value (or ``blade_span_deg`` if more): a blade stuck where it has no lift
+"""A lost blade must read unloaded while both its command and its load angle
+(:meth:`CurrentFaultDetector.load_angle`: the command plus the fitted share of the inflow,
+which the expected load follows) span this share of their largest value (or
+``blade_span_deg`` if more; the command is known exactly, the inflow only estimated, and a
+turn's inflow can take back the command's travel or add to it): a blade stuck where it has no lift
 at load angle ``a0`` reads a tick load below ``r = blade_off_ratio`` times the expected only for
 angles between ``a0 / (1 + r)`` and ``a0 / (1 - r)``, a span of ``2 r / (1 + r)`` (0.26 for
 r = 0.15) of the largest of them; about twice that, since the inflow the sensors cannot see and the
@@ -90,13 +92,16 @@ class CurrentFaultDetector:
       within ``JUDGED_AGE_HOLDS * blade_off_hold_s``) the measured *load* current ``I - c0``
       sums to less than ``blade_off_ratio`` times the load the fin should carry (a blade
       deflected to near zero angle of attack still carries a little; a lost one none), and
-      keeps doing so while its load angle spans ``blade_span_deg`` (or :data:`SPAN_SHARE` of
-      it); held ``blade_long_s`` without the span, the finding is unresolved. What the fin should carry comes
+      keeps doing so while its command and load angle span ``blade_span_deg`` (or
+      :data:`SPAN_SHARE` of them; only ticks past a transient whose expected load stands clear
+      of the fit's residual spread widen the span); held ``blade_long_s`` without the span, the
+      finding is unresolved. What the fin should carry comes
       from its pair partner (the fin the autopilot moves with it): that fin's load scaled by
       the two blades' angles of attack, since both see the same water and flow the sensors
       cannot see (currents, waves) moves both alike. Both blades must be clearly loaded
-      (``min_angle_deg``) and comparable: commanded alike (both meet the same water and
-      stall alike, up to the fin limit), or with angles of attack of one sign within a factor
+      (``min_angle_deg``) and comparable: commanded alike with alike inflow estimates (both
+      meet the same water and stall alike, up to the fin limit; such a pair is compared in its
+      servos' start transients too, whose currents add to both alike), or with angles of attack of one sign within a factor
       of ``max_angle_ratio`` and clear of stall (at most ``max_angle_share`` of the fin limit;
       the partner's load is then scaled by their ratio, as a lift load is linear in it); and
       the partner must not be
@@ -137,8 +142,8 @@ class CurrentFaultDetector:
         test applies
     model_min_angle_deg : with partners, where the pair cannot be compared, the load model judges
         a blade at this load angle or more (deg); None: there only the pair test judges
-    blade_span_deg, blade_long_s : the missing load must hold while the fin's load angle spans
-        this much (deg; or :data:`SPAN_SHARE` of its largest value if more): a blade stuck near
+    blade_span_deg, blade_long_s : the missing load must hold while the fin's command and load
+        angle span this much (deg; or :data:`SPAN_SHARE` of their largest value if more): a blade stuck near
         zero angle of attack looks unloaded too, but only near that angle. Held this long (s)
         without the span, the finding is unresolved (``resolved=False``)
     """
@@ -213,7 +218,8 @@ class CurrentFaultDetector:
         self._prev_cmd: list[float | None] = [None] * n
         self._quiet_from = [-math.inf] * n      # first time past the last transient (s)
         self._jam_onset: list[float | None] = [None] * n
-        self._unloaded: list[list[float] | None] = [None] * n    # [since (s), load angle min, max (rad)]
+        # [since (s), command min, max, load angle min, max (rad)]
+        self._unloaded: list[list[float] | None] = [None] * n
         # the judged ticks: (measured load (A), expected load (A), t (s), clear of the model's fit error)
         self._window: list[deque[tuple[float, float, float, bool]]] = [
             deque(maxlen=self._needed) for _ in range(n)]
@@ -305,7 +311,12 @@ class CurrentFaultDetector:
                 b = abs(other_cmd)
                 partner_ok = b >= self.partner_min_angle_rad and self._partner_sound(j, other, partner_blade, v2)
                 both_quiet = quiet and t >= self._quiet_from[j] - _EPS_S
-                close = abs(other_cmd - cmd) <= max(self.partner_rad, self.partner_share * b)
+                # commanded alike and meeting alike water: the inflow estimates too (a roll rate or
+                # a turn gives the two fins of a pair different inflows; sailfish210_roll dev: a
+                # half blade at 1 deg of attack read against its partner at 7 deg)
+                tol = max(self.partner_rad, self.partner_share * b)
+                close = (abs(other_cmd - cmd) <= tol
+                         and abs(partner_blade - self.load_angle(i, cmd, flow)) <= tol)
                 # commanded alike (no offset known), the two servos move alike: a transient's start
                 # and rate currents add to both alike, and can only make a lost blade look loaded,
                 # so such a tick compares as well as a quiet one (a yaw oscillation after a lost
@@ -352,17 +363,21 @@ class CurrentFaultDetector:
             if ratio < self.blade_off_ratio:
                 run = self._unloaded[i]
                 if run is None:
-                    run = self._unloaded[i] = [window[0][2], blade, blade]
-                if amps - self._idle[i] < self.blade_off_ratio * expected:
-                    # the load angles at which the blade itself read unloaded (the window's mean
-                    # still remembers the ticks before a command step): the angle, not the
-                    # command, since a turn's inflow can take back the command's travel or add to it
-                    run[1], run[2] = min(run[1], blade), max(run[2], blade)
+                    run = self._unloaded[i] = [window[0][2], cmd, cmd, blade, blade]
+                if (quiet and amps - self._idle[i] < self.blade_off_ratio * expected
+                        and expected >= self._model_floor[i]):
+                    # the commands and load angles at which the blade itself read unloaded (the
+                    # window's mean still remembers the ticks before a command step): past a
+                    # transient only (a tick compared in one has its servo, and its blade, still
+                    # on the way to the command; transients widen it in _span_in_transient), and
+                    # where the expected load stands clear of the fit's residual spread (a fin's
+                    # fitted idle can hold part of its trim load, and near so small a load a
+                    # weakened blade reads unloaded too: sailfish210_roll dev, a half blade)
+                    self._widen(run, cmd, blade)
                 # a lost blade carries nothing at any command; a blade stuck near zero angle of
                 # attack carries load again once its command moves: the verdict needs the span,
                 # and held this long at one command it stays open between the two
-                span = run[2] - run[1]
-                spanned = span >= max(self.blade_span_rad, SPAN_SHARE * max(abs(run[1]), abs(run[2])))
+                spanned = self._spanned(run[1], run[2]) and self._spanned(run[3], run[4])
                 if state is None or (spanned and not state.resolved):
                     if spanned:
                         self._state[i] = CurrentEvidence(fin, FaultType.BLADE_OFF, run[0], t)
@@ -399,9 +414,18 @@ class CurrentFaultDetector:
             return
         own = (other - self._idle[j]) * abs(blade) / abs(partner_blade)
         load = amps - self._idle[i]
-        if own >= self._floor[i] and load < self.blade_off_ratio * own and load < self._floor[i]:
-            run = self._unloaded[i]
-            run[1], run[2] = min(run[1], blade), max(run[2], blade)
+        if own >= self._model_floor[i] and load < self.blade_off_ratio * own and load < self._floor[i]:
+            self._widen(self._unloaded[i], cmd, blade)
+
+    @staticmethod
+    def _widen(run: list[float], cmd: float, blade: float) -> None:
+        """Widen an unloaded run ``[since, command min, max, load angle min, max]`` (rad) by a tick."""
+        run[1], run[2] = min(run[1], cmd), max(run[2], cmd)
+        run[3], run[4] = min(run[3], blade), max(run[4], blade)
+
+    def _spanned(self, lo: float, hi: float) -> bool:
+        """The range ``lo..hi`` (rad) spans ``blade_span_rad`` and :data:`SPAN_SHARE` of its largest value."""
+        return hi - lo >= max(self.blade_span_rad, SPAN_SHARE * max(abs(lo), abs(hi)))
 
     def _partner_sound(self, j: int, amps: float, blade: float, v2: float) -> bool:
         """Partner ``j`` (drawing ``amps`` at load angle ``blade``, rad) can be a blade's

@@ -312,8 +312,8 @@ class CurrentFaultDetector:
                 partner_ok = b >= self.partner_min_angle_rad and self._partner_sound(j, other, partner_blade, v2)
                 both_quiet = quiet and t >= self._quiet_from[j] - _EPS_S
                 # commanded alike and meeting alike water: the inflow estimates too (a roll rate or
-                # a turn gives the two fins of a pair different inflows; sailfish210_roll dev: a
-                # half blade at 1 deg of attack read against its partner at 7 deg)
+                # a turn gives the two fins of a pair different inflows, and so different loads at
+                # one command; physical: no development run was traced to it)
                 tol = max(self.partner_rad, self.partner_share * b)
                 close = (abs(other_cmd - cmd) <= tol
                          and abs(partner_blade - self.load_angle(i, cmd, flow)) <= tol)

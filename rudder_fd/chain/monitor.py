@@ -39,7 +39,7 @@ from rudder_fd.chain.resolution import BladeLoadEvidence, TypeResolver, Unloaded
 from rudder_fd.chain.synchronizer import Frame, Synchronizer
 from rudder_fd.chain.threshold import CHANNELS, ThresholdCalibration
 from rudder_fd.errors import ModelError
-from rudder_fd.fins import FINS, direction_of, sign_of
+from rudder_fd.fins import FINS, direction_of
 from rudder_fd.samples import Sample
 from rudder_fd.vehicle import DetectionVehicle
 

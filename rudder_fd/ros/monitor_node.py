@@ -405,7 +405,12 @@ def run_node(overrides: Mapping[str, Any] | None = None, ros_args: list[str] | N
         # EventsExecutor.spin() does not return when a signal shuts the context down (Jazzy);
         # spinning in slices does, and costs nothing measurable.
         while rclpy.ok():
-            executor.spin_once(timeout_sec=0.5)
+            try:
+                executor.spin_once(timeout_sec=0.5)
+            except Exception:  # noqa: BLE001 -- rcl's RCLError from a callback
+                if rclpy.ok():
+                    raise
+                break       # a timer callback ran as a signal shut the context down: publishing failed, a clean stop
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

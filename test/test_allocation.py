@@ -207,6 +207,62 @@ def test_a_slow_alarm_takes_its_baseline_from_before_the_shift_window():
     assert seen[20.0][1] is None      # the fault began somewhere in the window: no angle "before" it
 
 
+@pytest.mark.parametrize('fin, sign', [('starboard', 1), ('top', -1)])
+def test_a_prompt_alarm_that_came_late_takes_its_baseline_from_before_the_change_it_saw_begin(fin, sign):
+    """A small offset's residual builds a CUSUM alarm only 5 s after the fault, while the
+    autopilot's compensation, the isolator's evidence, was there from the start: a baseline
+    2 s before the alarm lies inside it and names nothing; one that ends where the change the
+    alarm dates began (``change_s``) is the trim before the fault and names the fin."""
+    basis = moment_basis(D)
+    alloc = fit_allocation(_commands(np.linalg.pinv(basis), roll=True), D, controls_roll=True)
+    rng = np.random.default_rng(5)
+    base = np.radians([2.0, 1.0, -1.0, 0.5])
+    answered = base + sign * np.radians(6.0) * alloc.compensation()[:, FINS.index(fin)]
+    z = np.array([0.0, 2.0, 0.0, 0.0])
+    found = {}
+    for dated in (False, True):
+        iso = Isolator(dataclasses.replace(VEHICLE, controls_roll=True), alloc, 10.0, IsolationConfig())
+        for _ in range(200):
+            iso.observe(np.zeros(4), 0.0, 2.0, base + rng.normal(0, 0.002, 4), 0.0)
+        for _ in range(50):                         # the fault, answered at once, before any alarm
+            iso.observe(np.zeros(4), 0.0, 2.0, answered + rng.normal(0, 0.002, 4), 0.0)
+        out = None
+        for k in range(40):
+            iso.observe(z, 0.0, 2.0, answered + rng.normal(0, 0.002, 4), 0.0)
+            out = out or iso.isolate(None, (5.1 + 0.1 * k) if dated else None)
+        found[dated] = out
+    assert found[False] is None
+    assert found[True] is not None and (found[True].fin, found[True].sign) == (fin, sign)
+    assert found[True].offset_deg == pytest.approx(sign * 6.0, abs=0.5)
+
+
+def test_a_decision_that_starts_over_within_one_alarm_takes_a_fresh_baseline():
+    """The change the alarm dates is spent on the alarm's first decision: where nothing was named
+    within ``decide_within_s`` (a manoeuvre's command change that no fin's pattern explains),
+    the decision starts over on the trim 2 s before its own first tick, as without ``change_s``;
+    an alarm that drops and comes back dates its change afresh."""
+    basis = moment_basis(D)
+    alloc = fit_allocation(_commands(np.linalg.pinv(basis), roll=True), D, controls_roll=True)
+    iso = Isolator(dataclasses.replace(VEHICLE, controls_roll=True), alloc, 10.0, IsolationConfig())
+    before, during = np.radians([2.0, 1.0, -1.0, 0.5]), np.radians([-1.0, 3.0, -4.0, 2.5])
+    for _ in range(200):
+        iso.observe(np.zeros(4), 0.0, 2.0, before, 0.0)
+    for _ in range(50):
+        iso.observe(np.zeros(4), 0.0, 2.0, during, 0.0)
+    z = np.array([0.0, 2.0, 0.0, 0.0])
+    bases = []
+    for k in range(120):                                 # 12 s of one alarm, its change 5.1 s back at its start
+        iso.observe(z, 0.0, 2.0, during, 0.0)
+        assert iso.isolate(None, 5.1 + 0.1 * k) is None
+        bases.append(None if iso._base is None else iso._base.copy())
+    np.testing.assert_allclose(bases[0], before, atol=1e-12)
+    np.testing.assert_allclose(bases[-1], during, atol=1e-12)
+    iso.release()                                        # the alarm dropped; a new one
+    iso.observe(z, 0.0, 2.0, during, 0.0)
+    iso.isolate(None, 17.1)
+    np.testing.assert_allclose(iso._base, before, atol=1e-12)
+
+
 def test_an_open_decision_held_up_only_by_the_slow_alarm_starts_over_before_its_window():
     """The CUSUM started a decision on the short gap and dropped; the slow alarm holds it: it
     starts over with the baseline before the slow alarm's window, and no angle "before"."""

@@ -344,6 +344,39 @@ def test_a_pitch_residual_alone_starts_no_isolation():
         assert any(out[-1][i] for i in DEFLECTION_CHANNELS) is prompts
 
 
+def test_a_cusum_alarm_dates_the_change_it_saw_to_when_its_statistic_left_zero():
+    """A small step (z = 2: 0.5 thresholds a tick past the allowance) takes 16 ticks to alarm;
+    the alarm puts the change that many ticks back (Page's estimate), on the side that alarms,
+    counting on while it lasts; noise inside the band before it does not move the estimate;
+    the persistence rule and a quiet CUSUM give none."""
+    from rudder_fd.chain.monitor import I_ROLL, I_YAW_RATE, DeflectionAlarm, MonitorConfig
+
+    cal = {'h': [8.0] * 4, 'drift': 0.5, 'z_clip': 8.0}
+    rng = np.random.default_rng(3)
+    for sign in (1, -1):
+        alarm = DeflectionAlarm(MonitorConfig(), cal)
+        for _ in range(200):                      # healthy: inside the band, the statistics stay at 0
+            alarm.update(rng.uniform(-1.0, 1.0, 4))
+            assert alarm.change_s() is None
+        z = np.zeros(4)
+        z[I_ROLL] = 2.0 * sign
+        out = [alarm.update(z)[I_ROLL] for _ in range(16)]
+        assert out == [False] * 15 + [True]
+        assert alarm.change_s() == pytest.approx(1.6)
+        for _ in range(10):
+            alarm.update(z)
+        assert alarm.change_s() == pytest.approx(2.6)
+    z = np.zeros(4)
+    z[I_YAW_RATE] = 4.0                           # a second channel alarms later: the earlier change counts
+    for _ in range(4):
+        alarm.update(np.where(np.arange(4) == I_ROLL, -2.0, z))
+    assert alarm.change_s() == pytest.approx(3.0)
+    persistence = DeflectionAlarm(MonitorConfig(detector='persistence'), cal)
+    for _ in range(40):
+        persistence.update(np.full(4, 3.0))
+    assert persistence.change_s() is None
+
+
 def test_held_out_data_is_the_tail_of_every_block_not_of_the_bag():
     """holdout_blocks: 300 s blocks; a short remainder joins the block before; nothing lost or repeated."""
     from rudder_fd import training

@@ -198,7 +198,9 @@ class IsolationConfig:
     baseline_window_s : the baseline is the mean command over the latest quasi-steady window
         of this length (no fin spanning more than twice ``steady_deg``) ending at least
         ``baseline_gap_s`` before the alarm: the trim before the fault, not a manoeuvre (s)
-    baseline_gap_s : the baseline ends this long before the alarm, before the fault acted (s)
+    baseline_gap_s : the baseline ends this long before the alarm, before the fault acted, or
+        where the change the alarm dates began if that is earlier (:meth:`Isolator.isolate`'s
+        ``change_s``) (s)
     decide_within_s : a decision not reached this long after the alarm began starts over with
         a fresh baseline (an alarm that lasts while nothing isolates is not the fault's) (s)
     min_score : smallest sign-pattern score :func:`isolate` may decide with (thresholds)
@@ -331,6 +333,7 @@ class Isolator:
         self._base_attack: np.ndarray | None = None
         self._long_gap = False
         self._base_roll = (math.nan, math.nan, math.nan)
+        self._fresh = False       # a decision started over within one alarm: the change it dated is spent
 
     @property
     def attack_before(self) -> np.ndarray | None:
@@ -376,7 +379,7 @@ class Isolator:
             return None
         return sign * math.degrees(max(0.0, command_amplitude))
 
-    def isolate(self, gap_s: float | None = None) -> Candidate | None:
+    def isolate(self, gap_s: float | None = None, change_s: float | None = None) -> Candidate | None:
         """Call on every alarm tick (after :meth:`observe`); None until decided.
 
         ``gap_s``: where only a slow detector alarms, the fault began up to that long ago (s).
@@ -385,6 +388,17 @@ class Isolator:
         alarm has dropped: its baseline may lie inside the fault). Where the command history
         does not reach that far back, nothing is decided: the residual signs alone do not say
         which fin where roll is held.
+
+        ``change_s``: where a prompt alarm is up, how long ago it dates the change it saw begin
+        (:meth:`~rudder_fd.chain.monitor.DeflectionAlarm.change_s`); the baseline then ends
+        where that change began if that is earlier than ``baseline_gap_s`` before the alarm (a
+        prompt alarm of a large fault comes within that gap, and its baseline stays as it was). A small offset's
+        residual can take seconds to build its alarm while the autopilot answers it from the
+        start, so a baseline 2 s before the alarm would hold the compensation it looks for
+        (remus100_roll, development set: 5 deg deflections alarmed 4-8 s after the fault and were
+        never named). Capped so the baseline window still fits the command history. Only the
+        first decision of an alarm goes back so: one that starts over (``decide_within_s``)
+        takes a fresh baseline before the alarm tick it starts on, as without ``change_s``.
         """
         cfg = self.config
         if self._choice is not None:
@@ -396,10 +410,18 @@ class Isolator:
             return None           # a saturated autopilot: wait for it to fly in its linear range again
         if self._ticks == 0:
             self._long_gap = gap_s is not None
-            self._base = self._baseline(self._gap if gap_s is None else round(gap_s * self._rate_hz))
+            if gap_s is not None:
+                gap = round(gap_s * self._rate_hz)
+            else:
+                # the baseline ends baseline_gap_s before the alarm, or where the change the alarm
+                # dates began if that is earlier
+                back = 0 if change_s is None or self._fresh else round(change_s * self._rate_hz)
+                gap = max(self._gap, min(back, self._cmd.maxlen - self._base_n))
+            self._base = self._baseline(gap)
         self._ticks += 1
         if self._ticks > self._max_ticks:
             self.release()        # nothing isolated from this alarm: start over with a fresh baseline
+            self._fresh = True
             return None
         if self._ticks < self._z.maxlen or (self._long_gap and self._base is None):
             return None

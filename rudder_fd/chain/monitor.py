@@ -205,6 +205,9 @@ class DeflectionAlarm:
         self.shift_window_s: float | None = None
         self.shift_ticks = 0
         self.prompt = False
+        self._last = (False,) * 4
+        self._runs = [(0, 0)] * 4
+        self._sides = (0,) * 4
         self._rate_hz = float(config.rate_hz)
         if config.detector is DetectorKind.CUSUM:
             if config.cusum_h is None and not calibration:
@@ -234,13 +237,22 @@ class DeflectionAlarm:
             self._persist.reset()
         self.shift_ticks = 0
         self.prompt = False
+        self._last = (False,) * 4
+        self._runs = [(0, 0)] * 4
+        self._sides = (0,) * 4
 
     def update(self, z: np.ndarray) -> tuple[bool, bool, bool, bool]:
         """One tick of ``residual / threshold`` (4,) -> alarm per channel."""
         if self._cusum is None:
             fast = tuple(bool(a) for a in self._persist.update(np.abs(z) > 1.0))
         else:
-            fast = tuple(bool(det.update((zc,))[0][0]) for det, zc in zip(self._cusum, z))
+            outs = [det.update((zc,))[0] for det, zc in zip(self._cusum, z)]
+            fast = tuple(bool(o.alarm) for o in outs)
+            for i, det in enumerate(self._cusum):         # ticks since each statistic left zero
+                self._runs[i] = (self._runs[i][0] + 1 if det.g_pos[0] > 0 else 0,
+                                 self._runs[i][1] + 1 if det.g_neg[0] > 0 else 0)
+            self._sides = tuple(o.sign for o in outs)
+        self._last = fast
         self.prompt = any(fast[i] for i in DEFLECTION_CHANNELS)
         if self._shift is None:
             return fast
@@ -250,6 +262,17 @@ class DeflectionAlarm:
         for i, s in zip(SHIFT_CHANNELS, shifted):
             out[i] = out[i] or s.alarm
         return tuple(out)
+
+    def change_s(self) -> float | None:
+        """How long ago (s) the CUSUM puts the start of the change it alarms on, or None where it
+        does not alarm (or the persistence rule runs): Page's estimate, the last tick the alarming
+        statistic stood at zero, the earliest of the alarming deflection channels'. A small
+        fault's residual can take seconds to build a CUSUM alarm, while the autopilot's
+        compensation, the isolator's evidence, builds from the start."""
+        if self._cusum is None or not self.prompt:
+            return None
+        runs = [self._runs[i][0 if self._sides[i] > 0 else 1] for i in DEFLECTION_CHANNELS if self._last[i]]
+        return max(runs) / self._rate_hz if runs else None
 
     def fault_window_s(self) -> float | None:
         """How far back the fault may have begun where only the shift detector alarms (s): its
@@ -418,7 +441,7 @@ class Monitor:
             self.resolver.observe(degrees4(tf.commands), degrees4(tf.flow))
             alarm = self.alarm.update(z)
             if any(alarm[i] for i in DEFLECTION_CHANNELS):
-                found = self.isolator.isolate(self.alarm.fault_window_s())
+                found = self.isolator.isolate(self.alarm.fault_window_s(), self.alarm.change_s())
                 if found is not None:
                     deflection = self._typed(frame.t, found, tf)
             else:

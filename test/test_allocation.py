@@ -207,6 +207,19 @@ def test_a_slow_alarm_takes_its_baseline_from_before_the_shift_window():
     assert seen[20.0][1] is None      # the fault began somewhere in the window: no angle "before" it
 
 
+def _roll_held_isolator_after_a_change(during_s: float):
+    """A roll-held isolator fed 20 s of commands at one trim, then ``during_s`` at another, no alarm."""
+    basis = moment_basis(D)
+    alloc = fit_allocation(_commands(np.linalg.pinv(basis), roll=True), D, controls_roll=True)
+    iso = Isolator(dataclasses.replace(VEHICLE, controls_roll=True), alloc, 10.0, IsolationConfig())
+    before, during = np.radians([2.0, 1.0, -1.0, 0.5]), np.radians([-1.0, 3.0, -4.0, 2.5])
+    for _ in range(200):
+        iso.observe(np.zeros(4), 0.0, 2.0, before, 0.0)
+    for _ in range(round(during_s * 10)):
+        iso.observe(np.zeros(4), 0.0, 2.0, during, 0.0)
+    return iso, before, during
+
+
 @pytest.mark.parametrize('fin, sign', [('starboard', 1), ('top', -1)])
 def test_a_prompt_alarm_that_came_late_takes_its_baseline_from_before_the_change_it_saw_begin(fin, sign):
     """A small offset's residual builds a CUSUM alarm only 5 s after the fault, while the
@@ -241,14 +254,7 @@ def test_a_decision_that_starts_over_within_one_alarm_takes_a_fresh_baseline():
     within ``decide_within_s`` (a manoeuvre's command change that no fin's pattern explains),
     the decision starts over on the trim 2 s before its own first tick, as without ``change_s``;
     an alarm that drops and comes back dates its change afresh."""
-    basis = moment_basis(D)
-    alloc = fit_allocation(_commands(np.linalg.pinv(basis), roll=True), D, controls_roll=True)
-    iso = Isolator(dataclasses.replace(VEHICLE, controls_roll=True), alloc, 10.0, IsolationConfig())
-    before, during = np.radians([2.0, 1.0, -1.0, 0.5]), np.radians([-1.0, 3.0, -4.0, 2.5])
-    for _ in range(200):
-        iso.observe(np.zeros(4), 0.0, 2.0, before, 0.0)
-    for _ in range(50):
-        iso.observe(np.zeros(4), 0.0, 2.0, during, 0.0)
+    iso, before, during = _roll_held_isolator_after_a_change(5.0)
     z = np.array([0.0, 2.0, 0.0, 0.0])
     bases = []
     for k in range(120):                                 # 12 s of one alarm, its change 5.1 s back at its start
@@ -266,14 +272,7 @@ def test_a_decision_that_starts_over_within_one_alarm_takes_a_fresh_baseline():
 def test_an_open_decision_held_up_only_by_the_slow_alarm_starts_over_before_its_window():
     """The CUSUM started a decision on the short gap and dropped; the slow alarm holds it: it
     starts over with the baseline before the slow alarm's window, and no angle "before"."""
-    basis = moment_basis(D)
-    alloc = fit_allocation(_commands(np.linalg.pinv(basis), roll=True), D, controls_roll=True)
-    iso = Isolator(dataclasses.replace(VEHICLE, controls_roll=True), alloc, 10.0, IsolationConfig())
-    before, during = np.radians([2.0, 1.0, -1.0, 0.5]), np.radians([-1.0, 3.0, -4.0, 2.5])
-    for _ in range(200):
-        iso.observe(np.zeros(4), 0.0, 2.0, before, 0.0)
-    for _ in range(150):
-        iso.observe(np.zeros(4), 0.0, 2.0, during, 0.0)
+    iso, before, during = _roll_held_isolator_after_a_change(15.0)
     for gap_s in (None, None, 20.0):                     # two CUSUM ticks, then the slow alarm alone
         iso.observe(np.array([0.0, 1.0, 0.0, 0.0]), 0.0, 2.0, during, 0.0)
         assert iso.isolate(gap_s) is None

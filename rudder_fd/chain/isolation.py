@@ -392,11 +392,11 @@ class Isolator:
         ``change_s``: where a prompt alarm is up, how long ago it dates the change it saw begin
         (:meth:`~rudder_fd.chain.monitor.DeflectionAlarm.change_s`); the baseline then ends
         where that change began if that is earlier than ``baseline_gap_s`` before the alarm (a
-        prompt alarm of a large fault comes within that gap, and its baseline stays as it was). A small offset's
-        residual can take seconds to build its alarm while the autopilot answers it from the
-        start, so a baseline 2 s before the alarm would hold the compensation it looks for
-        (remus100_roll, development set: 5 deg deflections alarmed 4-8 s after the fault and were
-        never named). Capped so the baseline window still fits the command history. Only the
+        prompt alarm of a large fault comes within that gap, and its baseline stays as it was).
+        A small offset's residual can take seconds to build its alarm while the autopilot
+        answers it from the start, so a baseline 2 s before the alarm would hold the
+        compensation it looks for (remus100_roll, development set: 5 deg deflections alarmed
+        4-8 s after the fault and were never named). Capped so the baseline window still fits the command history. Only the
         first decision of an alarm goes back so: one that starts over (``decide_within_s``)
         takes a fresh baseline before the alarm tick it starts on, as without ``change_s``.
         """

@@ -205,7 +205,6 @@ class DeflectionAlarm:
         self.shift_window_s: float | None = None
         self.shift_ticks = 0
         self.prompt = False
-        self._last = (False,) * 4
         self._runs = [(0, 0)] * 4
         self._sides = (0,) * 4
         self._rate_hz = float(config.rate_hz)
@@ -237,7 +236,6 @@ class DeflectionAlarm:
             self._persist.reset()
         self.shift_ticks = 0
         self.prompt = False
-        self._last = (False,) * 4
         self._runs = [(0, 0)] * 4
         self._sides = (0,) * 4
 
@@ -251,8 +249,7 @@ class DeflectionAlarm:
             for i, det in enumerate(self._cusum):         # ticks since each statistic left zero
                 self._runs[i] = (self._runs[i][0] + 1 if det.g_pos[0] > 0 else 0,
                                  self._runs[i][1] + 1 if det.g_neg[0] > 0 else 0)
-            self._sides = tuple(o.sign for o in outs)
-        self._last = fast
+            self._sides = tuple(o.sign for o in outs)     # 0: no alarm on that channel
         self.prompt = any(fast[i] for i in DEFLECTION_CHANNELS)
         if self._shift is None:
             return fast
@@ -271,7 +268,7 @@ class DeflectionAlarm:
         compensation, the isolator's evidence, builds from the start."""
         if self._cusum is None or not self.prompt:
             return None
-        runs = [self._runs[i][0 if self._sides[i] > 0 else 1] for i in DEFLECTION_CHANNELS if self._last[i]]
+        runs = [self._runs[i][0 if self._sides[i] > 0 else 1] for i in DEFLECTION_CHANNELS if self._sides[i]]
         return max(runs) / self._rate_hz if runs else None
 
     def fault_window_s(self) -> float | None:

@@ -249,6 +249,36 @@ def test_a_prompt_alarm_that_came_late_takes_its_baseline_from_before_the_change
     assert found[True].offset_deg == pytest.approx(sign * 6.0, abs=0.5)
 
 
+def test_a_fault_during_a_manoeuvre_is_compared_with_the_commands_it_found():
+    """Roll free: the elevators climb 6 deg in a depth change, hold, and then the starboard fin
+    sticks 10 deg up; the pitch loop has answered 4 deg of it when the alarm decides. Against
+    the mean of the 4 s window 2 s before the alarm (mostly the climb) the elevators still look
+    raised, the pattern of the port fin stuck down, which rolls the vehicle the same way; against
+    the short window just before the change the alarm dates they went down: the starboard fin."""
+    from rudder_fd.chain.isolation import estimate_offset_deg
+
+    alloc = fit_allocation(_commands(np.linalg.pinv(moment_basis(D))), D, controls_roll=False)
+    rng = np.random.default_rng(11)
+    climb = [np.radians([0.0, 0.0, v, v]) for v in np.linspace(0.0, 6.0, 30)]
+    held = np.radians([0.0, 0.0, 6.0, 6.0])
+    answered = held + np.radians(4.0) * alloc.compensation()[:, FINS.index('starboard')]
+    roll_res = 1e-3 * 10.0 / estimate_offset_deg(1e-3, 2.0, 'starboard', VEHICLE)
+    z = np.array([0.5, 4.0 * np.sign(roll_res), 0.0, 0.0])
+    found = {}
+    for dated in (False, True):
+        iso = Isolator(VEHICLE, alloc, 10.0, IsolationConfig())
+        for cmd in [np.zeros(4)] * 100 + climb + [held] * 15:
+            iso.observe(np.zeros(4), 0.0, 2.0, cmd + rng.normal(0, 0.002, 4), 0.0)
+        for _ in range(3):                                   # the fault, before the alarm
+            iso.observe(np.zeros(4), roll_res, 2.0, answered + rng.normal(0, 0.002, 4), roll_res)
+        out = None
+        for k in range(20):
+            iso.observe(z, roll_res, 2.0, answered + rng.normal(0, 0.002, 4), roll_res)
+            out = out or iso.isolate(None, (0.3 + 0.1 * k) if dated else None)
+        found[dated] = out and (out.fin, out.sign)
+    assert found == {False: ('port', -1), True: ('starboard', 1)}
+
+
 def test_a_decision_that_starts_over_within_one_alarm_takes_a_fresh_baseline():
     """The change the alarm dates is spent on the alarm's first decision: where nothing was named
     within ``decide_within_s`` (a manoeuvre's command change that no fin's pattern explains),

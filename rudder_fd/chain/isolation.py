@@ -201,6 +201,11 @@ class IsolationConfig:
     baseline_gap_s : the baseline ends this long before the alarm, before the fault acted, or
         where the change the alarm dates began if that is earlier (:meth:`Isolator.isolate`'s
         ``change_s``) (s)
+    dated_window_s : where the alarm dates the change it saw, the command baseline is the mean
+        over this short window just before that date: the commands the fault found, which a
+        manoeuvre under way moves away from a longer window's mean (s)
+    dated_margin_s : that window ends this long before the dated change, which a small fault's
+        statistic reaches after the autopilot began to answer it (s)
     decide_within_s : a decision not reached this long after the alarm began starts over with
         a fresh baseline (an alarm that lasts while nothing isolates is not the fault's) (s)
     min_score : smallest sign-pattern score :func:`isolate` may decide with (thresholds)
@@ -223,6 +228,8 @@ class IsolationConfig:
     baseline_span_s: float = 60.0
     baseline_window_s: float = 4.0
     baseline_gap_s: float = 2.0
+    dated_window_s: float = 1.0
+    dated_margin_s: float = 0.5
     decide_within_s: float = 10.0
     min_score: float = 1.0
     min_offset_deg: float = 3.0
@@ -234,13 +241,16 @@ class IsolationConfig:
     steady_deg: float = 4.0
 
     def __post_init__(self) -> None:
-        for name in ('window_s', 'baseline_span_s', 'baseline_window_s', 'baseline_gap_s', 'decide_within_s',
+        for name in ('window_s', 'baseline_span_s', 'baseline_window_s', 'baseline_gap_s', 'dated_window_s',
+                     'decide_within_s',
                      'min_score', 'significance',
                      'saturation_margin_deg', 'saturation_settle_s', 'steady_deg'):
             if not getattr(self, name) > 0:
                 raise ValueError(f'IsolationConfig.{name} must be > 0, got {getattr(self, name)}')
         if not self.baseline_span_s > self.baseline_gap_s + self.baseline_window_s:
             raise ValueError('IsolationConfig: baseline_span_s must exceed baseline_gap_s + baseline_window_s')
+        if not 0 <= self.dated_margin_s:
+            raise ValueError(f'IsolationConfig.dated_margin_s must be >= 0, got {self.dated_margin_s}')
         if not 0 <= self.min_offset_deg:
             raise ValueError(f'IsolationConfig.min_offset_deg must be >= 0, got {self.min_offset_deg}')
         for name in ('persistence_share', 'fade_ratio'):
@@ -308,6 +318,8 @@ class Isolator:
         self._gap = round(cfg.baseline_gap_s * rate_hz)
         self._rate_hz = float(rate_hz)
         self._base_n = max(1, round(cfg.baseline_window_s * rate_hz))
+        self._dated_n = max(1, round(cfg.dated_window_s * rate_hz))
+        self._dated_margin = round(cfg.dated_margin_s * rate_hz)
         self._max_ticks = max(n + 1, round(cfg.decide_within_s * rate_hz))
         self._saturated_rad = math.radians(max(0.0, vehicle.fins.max_deg - cfg.saturation_margin_deg))
         self._settle = max(1, round(cfg.saturation_settle_s * rate_hz))
@@ -418,6 +430,8 @@ class Isolator:
                 back = 0 if change_s is None or self._fresh else round(change_s * self._rate_hz)
                 gap = max(self._gap, min(back, self._cmd.maxlen - self._base_n))
             self._base = self._baseline(gap)
+            if gap_s is None and back > 0 and self._base is not None:
+                self._dated_baseline(back + self._dated_margin)
         self._ticks += 1
         if self._ticks > self._max_ticks:
             self.release()        # nothing isolated from this alarm: start over with a fresh baseline
@@ -491,6 +505,20 @@ class Isolator:
                 return base
             end -= max(1, self._base_n // 4)
         return None
+
+    def _dated_baseline(self, gap: int) -> None:
+        """Replace the command baseline (and the angles of attack before) with the mean over the
+        ``dated_window_s`` ending ``gap`` ticks ago, if the history reaches and the fins held
+        still there (no fin spanning more than ``steady_deg``); else keep the steady window's."""
+        end = len(self._cmd) - gap
+        if end - self._dated_n < 0:
+            return
+        window = np.array(list(self._cmd)[end - self._dated_n:end])
+        if not np.all(np.ptp(window, axis=0) <= self._steady_rad):
+            return
+        self._base = np.mean(window, axis=0)
+        flow = np.array(list(self._flow)[end - self._dated_n:end])
+        self._base_attack = self._base + np.mean(flow, axis=0)
 
     def _held_roll_sign(self) -> int:
         """Sign of the fault's roll moment where the autopilot holds roll, 0 if unclear.

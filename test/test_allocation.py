@@ -279,6 +279,30 @@ def test_a_fault_during_a_manoeuvre_is_compared_with_the_commands_it_found():
     assert found == {False: ('port', -1), True: ('starboard', 1)}
 
 
+def test_fins_that_moved_in_the_second_before_the_dated_change_leave_the_steady_baseline():
+    """The short window before the dated change is the baseline only where the fins held still
+    there (no fin spanning more than ``steady_deg``); a swing there is a manoeuvre, not the
+    trim the fault found, and the steady 4 s window's mean stays the baseline."""
+    alloc = fit_allocation(_commands(np.linalg.pinv(moment_basis(D))), D, controls_roll=False)
+    up = np.radians([0.0, 0.0, 6.0, 6.0])
+    swing = [v * up for v in np.linspace(0.0, 1.0, 10)]
+    bases = {}
+    for held_still in (True, False):
+        iso = Isolator(VEHICLE, alloc, 10.0, IsolationConfig())
+        history = [np.zeros(4)] * 100 + [up] * 25 if held_still else [np.zeros(4)] * 107 + swing + [up] * 8
+        for cmd in history:                      # the dated window: 1.8-0.8 s before the last tick
+            iso.observe(np.zeros(4), 0.0, 2.0, cmd, 0.0)
+        iso.isolate(None, 0.3)
+        steady = Isolator(VEHICLE, alloc, 10.0, IsolationConfig())
+        for cmd in list(iso._cmd):
+            steady.observe(np.zeros(4), 0.0, 2.0, cmd, 0.0)
+        steady.isolate(None, None)
+        bases[held_still] = (iso._base, steady._base)
+    np.testing.assert_allclose(bases[True][0], up, atol=1e-12)                # the second before: held
+    assert not np.allclose(bases[True][1], up)                                # not the 4 s window's mean
+    np.testing.assert_allclose(bases[False][0], bases[False][1], atol=1e-12)  # a swing there: the 4 s mean
+
+
 def test_a_decision_that_starts_over_within_one_alarm_takes_a_fresh_baseline():
     """The change the alarm dates is spent on the alarm's first decision: where nothing was named
     within ``decide_within_s`` (a manoeuvre's command change that no fin's pattern explains),

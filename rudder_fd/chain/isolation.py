@@ -408,7 +408,10 @@ class Isolator:
         A small offset's residual can take seconds to build its alarm while the autopilot
         answers it from the start, so a baseline 2 s before the alarm would hold the
         compensation it looks for (remus100_roll, development set: 5 deg deflections alarmed
-        4-8 s after the fault and were never named). Capped so the baseline window still fits the command history. Only the
+        4-8 s after the fault and were never named). Capped so the baseline window still fits
+        the command history. The command baseline is then the mean over ``dated_window_s``
+        ending ``dated_margin_s`` before the date, where the fins held still there: a fault
+        that strikes in a manoeuvre finds the fins away from the steady window's mean. Only the
         first decision of an alarm goes back so: one that starts over (``decide_within_s``)
         takes a fresh baseline before the alarm tick it starts on, as without ``change_s``.
         """
@@ -422,6 +425,7 @@ class Isolator:
             return None           # a saturated autopilot: wait for it to fly in its linear range again
         if self._ticks == 0:
             self._long_gap = gap_s is not None
+            back = 0
             if gap_s is not None:
                 gap = round(gap_s * self._rate_hz)
             else:
@@ -430,7 +434,7 @@ class Isolator:
                 back = 0 if change_s is None or self._fresh else round(change_s * self._rate_hz)
                 gap = max(self._gap, min(back, self._cmd.maxlen - self._base_n))
             self._base = self._baseline(gap)
-            if gap_s is None and back > 0 and self._base is not None:
+            if back > 0 and self._base is not None:
                 self._dated_baseline(back + self._dated_margin)
         self._ticks += 1
         if self._ticks > self._max_ticks:

@@ -323,6 +323,31 @@ def test_a_decision_that_starts_over_within_one_alarm_takes_a_fresh_baseline():
     np.testing.assert_allclose(iso._base, before, atol=1e-12)
 
 
+def test_an_alarm_held_up_by_a_saturated_turn_is_decided_on_the_trim_before_it():
+    """Roll held: the starboard fin sticks 6 deg up; a second later a hard turn drives the rudders
+    to their limit for 11 s. The saturated ticks decide nothing, and they do not count against the
+    decision's ``decide_within_s``: the decision does not start over on a baseline inside the
+    fault and the turn, and names the fin against the trim before it once the turn is over."""
+    basis = moment_basis(D)
+    alloc = fit_allocation(_commands(np.linalg.pinv(basis), roll=True), D, controls_roll=True)
+    iso = Isolator(dataclasses.replace(VEHICLE, controls_roll=True), alloc, 10.0, IsolationConfig())
+    rng = np.random.default_rng(3)
+    base = np.radians([2.0, 1.0, -1.0, 0.5])
+    answered = base + np.radians(6.0) * alloc.compensation()[:, FINS.index('starboard')]
+    turn = np.radians([VEHICLE.fins.max_deg, VEHICLE.fins.max_deg, 0.0, 0.0])
+    for _ in range(200):
+        iso.observe(np.zeros(4), 0.0, 2.0, base + rng.normal(0, 0.002, 4), 0.0)
+    z = np.array([0.0, 2.0, 0.0, 0.0])
+    found = None
+    for k in range(200):                                  # 1 s, 11 s in the turn, 8 s after it
+        cmd = np.where(turn > 0, turn, answered) if 10 <= k < 120 else answered
+        iso.observe(z, 0.0, 2.0, cmd + rng.normal(0, 0.002, 4), 0.0)
+        found = found or iso.isolate(None, 0.1 * (k + 1))
+    assert found is not None and (found.fin, found.sign) == ('starboard', 1)
+    assert found.offset_deg == pytest.approx(6.0, abs=0.5)
+    np.testing.assert_allclose(iso._base, base, atol=np.radians(0.1))
+
+
 def test_an_open_decision_held_up_only_by_the_slow_alarm_starts_over_before_its_window():
     """The CUSUM started a decision on the short gap and dropped; the slow alarm holds it: it
     starts over with the baseline before the slow alarm's window, and no angle "before"."""

@@ -467,6 +467,43 @@ def test_a_new_alarm_on_a_fin_does_not_reopen_its_resolved_fault(trained):
     assert other._typed(130.0, found, tf).type is None
 
 
+def test_an_open_verdict_is_settled_by_its_blade_carrying_a_load_after_its_alarm_dropped(trained):
+    """A verdict open between a stuck offset and a lost blade (the autopilot held the deflected
+    fin near zero lift) stays latched after its alarm drops; once a manoeuvre loads the blade,
+    the servo, its command held still, draws clearly more than an unloaded one: the blade is
+    there, the verdict is a stuck offset. A blade at the unloaded level, or a command still
+    swinging, settles nothing."""
+    from types import SimpleNamespace
+
+    from rudder_fd.chain.diagnosis import FaultEvent
+    from rudder_fd.faults import FaultType
+    from rudder_fd.fins import direction_of
+
+    down = direction_of('starboard', -1)
+    outcome = {}
+    for case in ('unloaded', 'swinging', 'loaded'):
+        mon = _monitor(trained)
+        unloaded = mon._unloaded_open.unloaded_a
+        loaded = unloaded + 10 * max(mon._unloaded_open.noise_a[3], 1e-3)
+        mon.latch.update(10.0, FaultEvent.unresolved((FaultType.BLADE_OFF, FaultType.DEFLECTION), 'starboard',
+                                                     10.0, down, -8.5))
+        found = None
+        for k in range(100):
+            t = 20.0 + 0.1 * k
+            starboard = 8.0 + (6.0 * (k % 2) if case == 'swinging' else 0.0)
+            current = unloaded if case == 'unloaded' else loaded
+            tf = SimpleNamespace(commands=np.radians([0.0, 0.0, 0.0, starboard]), flow=np.zeros(4),
+                                 currents=np.array([unloaded, unloaded, unloaded, current]))
+            mon.resolver.observe(tuple(np.degrees(tf.commands)), (0.0,) * 4)
+            found = found or mon._blade_seen_since(t, tf)
+        outcome[case] = found
+    assert outcome['unloaded'] is None and outcome['swinging'] is None
+    ev = outcome['loaded']
+    assert ev.type is FaultType.DEFLECTION and ev.fin == 'starboard' and ev.direction == down
+    assert ev.offset_deg_est == -8.5 and ev.resolves(FaultEvent.unresolved(
+        (FaultType.BLADE_OFF, FaultType.DEFLECTION), 'starboard', 10.0, down, -8.5))
+
+
 def test_an_unresolved_lost_blade_finding_resolves_once_its_command_moves_on(trained):
     """The current rules find starboard's blade unloaded at one command (20 deg, 16 s: lost, or
     stuck at zero lift there), then the command moves to 8 deg and the blade still carries

@@ -340,6 +340,7 @@ class Isolator:
     def release(self) -> None:
         """The alarm dropped: the next alarm starts a new decision."""
         self._ticks = 0
+        self._gated = 0
         self._choice: tuple[str, int] | None = None
         self._base: np.ndarray | None = None
         self._base_attack: np.ndarray | None = None
@@ -437,13 +438,14 @@ class Isolator:
             if back > 0 and self._base is not None:
                 self._dated_baseline(back + self._dated_margin)
         self._ticks += 1
-        if self._ticks > self._max_ticks:
+        if self._ticks - self._gated > self._max_ticks:
             self.release()        # nothing isolated from this alarm: start over with a fresh baseline
             self._fresh = True
             return None
         if self._ticks < self._z.maxlen or (self._long_gap and self._base is None):
             return None
         if self._since_saturated < self._settle or not self._steady():
+            self._gated += 1      # a manoeuvre's tick does not count against the decision's time
             return None           # a manoeuvre: the evidence must outlast it
         zbar = np.mean(np.array(self._z), axis=0)
         rolls = np.array(self._roll)

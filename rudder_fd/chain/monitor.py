@@ -352,6 +352,9 @@ class Monitor:
         self._blade = BladeLoadEvidence(cfg.rate_hz)
         self._unloaded = (UnloadedLevelEvidence(cfg.rate_hz, min(load_model.idle_a), load_model.noise_a)
                           if self._current is not None and load_model is not None else None)
+        # the same test for a latched verdict still open after its alarm dropped
+        self._unloaded_open = (UnloadedLevelEvidence(cfg.rate_hz, min(load_model.idle_a), load_model.noise_a)
+                               if self._unloaded is not None else None)
         # ((fin, onset), offset (deg)): where the current rules' unresolved finding put a stuck blade
         self._stuck: tuple[tuple[str, float], float] | None = None
         nan4 = (math.nan,) * 4
@@ -383,6 +386,8 @@ class Monitor:
         self.isolator.reset()
         self.resolver.reset()
         self._reset_blade_evidence()
+        if self._unloaded_open is not None:
+            self._unloaded_open.reset()
 
     def step(self, sample: Sample) -> Diagnosis:
         """Take one sample; run every monitor tick it completes; return the current diagnosis.
@@ -445,6 +450,7 @@ class Monitor:
                 self.isolator.release()
                 self.resolver.release()
                 self._reset_blade_evidence()
+                deflection = self._blade_seen_since(frame.t, tf)
         event = current_event
         if event is None or (not event.resolved and deflection is not None and deflection.fin == event.fin):
             event = deflection        # the isolator's verdict on that fin knows more than "unloaded"
@@ -481,6 +487,26 @@ class Monitor:
         if cands[0] is FaultType.DEFLECTION:
             return FaultEvent.make(FaultType.DEFLECTION, found.fin, t, found.direction, found.offset_deg)
         return FaultEvent.make(cands[0], found.fin, t)
+
+    def _blade_seen_since(self, t: float, tf: Any) -> FaultEvent | None:
+        """The latched verdict, open between a stuck offset and a lost blade, settled as a stuck
+        offset after its alarm dropped: the fin's servo, its command held still, draws clearly
+        more than an unloaded one (:class:`~rudder_fd.chain.resolution.UnloadedLevelEvidence`),
+        so its blade is there. A deflected blade the autopilot held near zero lift carries a load
+        once a manoeuvre moves it; a lost one never does (the current rules' span test tells
+        that). None while nothing settles it."""
+        latched = self.latch.latched
+        if (self._unloaded_open is None or latched is None or latched.direction is None
+                or set(latched.candidates) != {FaultType.BLADE_OFF, FaultType.DEFLECTION}):
+            if self._unloaded_open is not None:
+                self._unloaded_open.reset()
+            return None
+        i = FINS.index(latched.fin)
+        if not self.resolver.held_still(i):
+            return None
+        if not self._unloaded_open.update(latched.fin, float(tf.currents[i])):
+            return None
+        return FaultEvent.make(FaultType.DEFLECTION, latched.fin, t, latched.direction, latched.offset_deg_est)
 
     def _reset_blade_evidence(self) -> None:
         self._blade.reset()

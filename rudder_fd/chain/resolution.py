@@ -291,6 +291,10 @@ class TypeResolver:
             return False
         return None
 
+    def held_still(self, i: int) -> bool:
+        """Fin ``i``'s command spanned at most ``move_deg`` over the last ``settle_s``."""
+        return self._held_still(i)
+
     def _held_still(self, i: int) -> bool:
         """Fin ``i``'s command spanned at most ``move_deg`` over the last :attr:`ResolutionConfig.settle_s`."""
         n = min(self._settle, len(self._commands))

@@ -471,8 +471,9 @@ def test_an_open_verdict_is_settled_by_its_blade_carrying_a_load_after_its_alarm
     """A verdict open between a stuck offset and a lost blade (the autopilot held the deflected
     fin near zero lift) stays latched after its alarm drops; once a manoeuvre loads the blade,
     the servo, its command held still, draws clearly more than an unloaded one: the blade is
-    there, the verdict is a stuck offset. A blade at the unloaded level, or a command still
-    swinging, settles nothing."""
+    there, the verdict is a stuck offset. A blade at the unloaded level, a command still
+    swinging, or a verdict re-checked after the clock jumped (a blade loaded in another bag),
+    settles nothing."""
     from types import SimpleNamespace
 
     from rudder_fd.chain.diagnosis import FaultEvent
@@ -481,12 +482,14 @@ def test_an_open_verdict_is_settled_by_its_blade_carrying_a_load_after_its_alarm
 
     down = direction_of('starboard', -1)
     outcome = {}
-    for case in ('unloaded', 'swinging', 'loaded'):
+    for case in ('unloaded', 'swinging', 'rechecking', 'loaded'):
         mon = _monitor(trained)
         unloaded = mon._unloaded_open.unloaded_a
         loaded = unloaded + 10 * max(mon._unloaded_open.noise_a[3], 1e-3)
         mon.latch.update(10.0, FaultEvent.unresolved((FaultType.BLADE_OFF, FaultType.DEFLECTION), 'starboard',
                                                      10.0, down, -8.5))
+        if case == 'rechecking':
+            mon.latch.restart()                   # the clock jumped (another bag): the verdict is re-checked
         found = None
         for k in range(100):
             t = 20.0 + 0.1 * k
@@ -497,7 +500,7 @@ def test_an_open_verdict_is_settled_by_its_blade_carrying_a_load_after_its_alarm
             mon.resolver.observe(tuple(np.degrees(tf.commands)), (0.0,) * 4)
             found = found or mon._blade_seen_since(t, tf)
         outcome[case] = found
-    assert outcome['unloaded'] is None and outcome['swinging'] is None
+    assert outcome['unloaded'] is None and outcome['swinging'] is None and outcome['rechecking'] is None
     ev = outcome['loaded']
     assert ev.type is FaultType.DEFLECTION and ev.fin == 'starboard' and ev.direction == down
     assert ev.offset_deg_est == -8.5 and ev.resolves(FaultEvent.unresolved(

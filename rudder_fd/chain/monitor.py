@@ -494,9 +494,11 @@ class Monitor:
         more than an unloaded one (:class:`~rudder_fd.chain.resolution.UnloadedLevelEvidence`),
         so its blade is there. A deflected blade the autopilot held near zero lift carries a load
         once a manoeuvre moves it; a lost one never does (the current rules' span test tells
-        that). None while nothing settles it."""
+        that). None while nothing settles it, and while the verdict is re-checked after a restart
+        of time: a blade loaded after the clock jumped (another bag, a looped one) says nothing
+        of the verdict before it."""
         latched = self.latch.latched
-        if (self._unloaded_open is None or latched is None or latched.direction is None
+        if (self._unloaded_open is None or latched is None or latched.direction is None or self.latch.rechecking
                 or set(latched.candidates) != {FaultType.BLADE_OFF, FaultType.DEFLECTION}):
             if self._unloaded_open is not None:
                 self._unloaded_open.reset()

@@ -205,7 +205,10 @@ class IsolationConfig:
         over this short window just before that date: the commands the fault found, which a
         manoeuvre under way moves away from a longer window's mean (s)
     dated_margin_s : that window ends this long before the dated change, which a small fault's
-        statistic reaches after the autopilot began to answer it (s)
+        statistic reaches after the autopilot began to answer it (s). Both chosen before
+        measuring (1 s: short enough that a manoeuvre's ramp moves the commands little within
+        it; 0.5 s: a few ticks of the statistic's lag), then run once on the
+        development set only
     decide_within_s : a decision not reached this long after the alarm began starts over with
         a fresh baseline (an alarm that lasts while nothing isolates is not the fault's) (s)
     min_score : smallest sign-pattern score :func:`isolate` may decide with (thresholds)

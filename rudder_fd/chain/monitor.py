@@ -500,8 +500,8 @@ class Monitor:
         latched = self.latch.latched
         if (self._unloaded_open is None or latched is None or latched.direction is None or self.latch.rechecking
                 or set(latched.candidates) != {FaultType.BLADE_OFF, FaultType.DEFLECTION}):
-            if self._unloaded_open is not None:
-                self._unloaded_open.reset()
+            if self._unloaded_open is not None and self._unloaded_open.fin is not None:
+                self._unloaded_open.reset()          # only once: this runs on every quiet tick
             return None
         i = FINS.index(latched.fin)
         if not self.resolver.held_still(i):

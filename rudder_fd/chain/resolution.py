@@ -225,7 +225,7 @@ class TypeResolver:
                                     track=deque(maxlen=self._commands.maxlen))
         op.ticks += 1
         i = FINS.index(fin)
-        still = self._held_still(i)     # not while the command jumps: the estimate lags it
+        still = self.held_still(i)     # not while the command jumps: the estimate lags it
         if offset_deg is not None and len(self._commands) >= self._settle and still:
             recent = [self._commands[-k][i] for k in range(1, self._settle + 1)]
             op.track.append((sum(recent) / len(recent) + self.steady_flow(fin), offset_deg))
@@ -292,10 +292,6 @@ class TypeResolver:
         return None
 
     def held_still(self, i: int) -> bool:
-        """Fin ``i``'s command spanned at most ``move_deg`` over the last ``settle_s``."""
-        return self._held_still(i)
-
-    def _held_still(self, i: int) -> bool:
         """Fin ``i``'s command spanned at most ``move_deg`` over the last :attr:`ResolutionConfig.settle_s`."""
         n = min(self._settle, len(self._commands))
         recent = [self._commands[-k][i] for k in range(1, n + 1)]
@@ -478,6 +474,11 @@ class UnloadedLevelEvidence:
         self._fin: str | None = None
         self._values: deque[float] = deque(maxlen=self.ticks)
         self.present = False
+
+    @property
+    def fin(self) -> str | None:
+        """The fin being judged, None since :meth:`reset` (nothing fed)."""
+        return self._fin
 
     def update(self, fin: str, current_a: float) -> bool:
         """One tick of ``fin``'s current (A; NaN: no reading). Returns :attr:`present`."""

@@ -224,7 +224,16 @@ class IsolationConfig:
         compensation) and the predictor extrapolates; a fault's evidence outlasts the manoeuvre
     steady_deg : a decision needs quasi-steady commands: over the decision window no fin's
         command spans more than this (deg). In a manoeuvre's transient the predictor's error
-        is largest and the commands say nothing of a compensation; a fault outlasts it
+        is largest and the commands say nothing of a compensation; a fault outlasts it.
+        Motion along one fin's compensation pattern does not count: it is the autopilot still
+        winding up its answer to that fin's offset (see ``ramp_share``)
+    ramp_share : where the commands move within the decision window only along one fin's
+        compensation pattern, only that fin may be named, and only if its pattern explains at
+        least this share of the command change since the baseline (squared norm; stricter than
+        :data:`EXPLAINED_SHARE`): a manoeuvre's return along the same pattern leaves a change
+        the fault's pattern does not explain. 0.8 was set on remus100's development
+        deflections (5 deg: the one run that struck in a depth manoeuvre's return), then run
+        once on the whole development set
     """
 
     window_s: float = 1.5
@@ -242,6 +251,7 @@ class IsolationConfig:
     saturation_margin_deg: float = 1.0
     saturation_settle_s: float = 3.0
     steady_deg: float = 4.0
+    ramp_share: float = 0.8
 
     def __post_init__(self) -> None:
         for name in ('window_s', 'baseline_span_s', 'baseline_window_s', 'baseline_gap_s', 'dated_window_s',
@@ -256,7 +266,7 @@ class IsolationConfig:
             raise ValueError(f'IsolationConfig.dated_margin_s must be >= 0, got {self.dated_margin_s}')
         if not 0 <= self.min_offset_deg:
             raise ValueError(f'IsolationConfig.min_offset_deg must be >= 0, got {self.min_offset_deg}')
-        for name in ('persistence_share', 'fade_ratio'):
+        for name in ('persistence_share', 'fade_ratio', 'ramp_share'):
             if not 0 <= getattr(self, name) <= 1:
                 raise ValueError(f'IsolationConfig.{name} must be in [0, 1], got {getattr(self, name)}')
 
@@ -345,6 +355,7 @@ class Isolator:
         self._ticks = 0
         self._gated = 0
         self._choice: tuple[str, int] | None = None
+        self._ramping: frozenset[str] | None = None
         self._base: np.ndarray | None = None
         self._base_attack: np.ndarray | None = None
         self._long_gap = False
@@ -564,11 +575,18 @@ class Isolator:
 
     def _explains(self, fin: str, sign: int, amplitude: float) -> bool:
         """The fin's compensation pattern at this amplitude accounts for at least
-        ``EXPLAINED_SHARE`` of the command change since the baseline (its squared norm)."""
+        ``EXPLAINED_SHARE`` of the command change since the baseline (its squared norm); where
+        the window is steady only along some fins' patterns (:meth:`_steady`), ``fin`` must be
+        one of them and its pattern must explain ``ramp_share``."""
+        share = EXPLAINED_SHARE
+        if self._ramping is not None:
+            if fin not in self._ramping:
+                return False
+            share = self.config.ramp_share
         change = self._change()
         total = float(change @ change)
         rest = change - amplitude * sign * self.compensation[:, FINS.index(fin)]
-        return total <= 0 or 1.0 - float(rest @ rest) / total >= EXPLAINED_SHARE
+        return total <= 0 or 1.0 - float(rest @ rest) / total >= share
 
     def _recent(self) -> np.ndarray:
         """The commands of the decision window, (n, 4) rad."""
@@ -579,8 +597,31 @@ class Isolator:
         return np.mean(self._recent(), axis=0) - self._base
 
     def _steady(self) -> bool:
-        """No fin's command spans more than ``steady_deg`` over the decision window."""
-        return bool(np.all(np.ptp(self._recent(), axis=0) <= self._steady_rad))
+        """No fin's command spans more than ``steady_deg`` over the decision window, once the
+        part of the change since the baseline that lies along one fin's compensation pattern is
+        taken out: the autopilot winding up its answer to an offset moves the commands along
+        that pattern for seconds, and a large fault's answer spans more than ``steady_deg``.
+
+        Sets :attr:`_ramping`: None where the commands held still as they are, else the fins
+        along whose pattern they moved (empty: not steady)."""
+        recent = self._recent()
+        self._ramping = None
+        if np.all(np.ptp(recent, axis=0) <= self._steady_rad):
+            return True
+        if self._base is None:
+            return False
+        change = recent - self._base
+        ramping = set()
+        for i, fin in enumerate(FINS):
+            pattern = self.compensation[:, i]
+            norm = float(pattern @ pattern)
+            if norm <= 0:
+                continue
+            rest = change - np.outer(change @ pattern / norm, pattern)
+            if np.all(np.ptp(rest, axis=0) <= self._steady_rad):
+                ramping.add(fin)
+        self._ramping = frozenset(ramping)
+        return bool(ramping)
 
     def _amplitude(self, fin: str, sign: int) -> float | None:
         """Offset (rad) whose compensation best matches the command change since the baseline."""

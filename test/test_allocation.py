@@ -379,3 +379,64 @@ def test_a_slow_alarm_without_history_that_far_back_decides_nothing():
             out = out or iso.isolate(gap_s)
         found[gap_s] = out
     assert found[None] is not None and found[20.0] is None
+
+
+@pytest.mark.parametrize('fin', FINS)
+@pytest.mark.parametrize('sign', (1, -1))
+def test_the_autopilot_winding_up_its_answer_to_an_offset_does_not_hold_the_decision(fin, sign):
+    """Roll free: a 15 deg offset whose compensation the autopilot winds up over 2 s; within the
+    1.5 s decision window its pair's commands span more than ``steady_deg``, all of it along the
+    fin's compensation pattern. The fin is named as soon as the window has filled, not after the
+    ramp (remus100, development set: up to 3.7 s of a 15 deg fault's delay was this wait)."""
+    alloc = fit_allocation(_commands(np.linalg.pinv(moment_basis(D))), D, controls_roll=False)
+    from rudder_fd.chain.isolation import estimate_offset_deg
+
+    config = IsolationConfig()
+    iso = Isolator(VEHICLE, alloc, 10.0, config)
+    rng = np.random.default_rng(5)
+    base = np.radians([0.5, 0.5, 2.0, 2.0])
+    for _ in range(100):
+        iso.observe(np.zeros(4), 0.0, 2.0, base + rng.normal(0, 0.002, 4), 0.0)
+    roll_res = sign * 1e-3 * 15.0 / estimate_offset_deg(1e-3, 2.0, fin, VEHICLE)
+    z = np.array([0.5, 4.0 * np.sign(roll_res), 0.0, 0.0])
+    pattern = alloc.compensation()[:, FINS.index(fin)]
+    window = round(config.window_s * 10.0)
+    for k in range(window):
+        cmd = base + sign * np.radians(15.0) * min(1.0, (k + 1) / 20) * pattern
+        iso.observe(z, roll_res, 2.0, cmd + rng.normal(0, 0.002, 4), roll_res)
+        found = iso.isolate()
+        assert (found is None) == (k < window - 1)
+    assert np.degrees(np.ptp(iso._recent(), axis=0)).max() > config.steady_deg
+    assert (found.fin, found.sign) == (fin, sign)
+
+
+@pytest.mark.parametrize('fin', ('top', 'bottom'))
+@pytest.mark.parametrize('sign', (1, -1))
+@pytest.mark.parametrize('elevators_deg', (10.0, -10.0))
+def test_a_depth_change_returning_along_an_elevators_pattern_is_not_named(fin, sign, elevators_deg):
+    """Roll free: a rudder sticks 5 deg just as the elevators return from a depth change. The
+    return lies along either elevator's compensation pattern and is larger than the rudder's
+    answer; only a pattern that explains ``ramp_share`` of the change since the fault may be
+    named while the commands move (remus100, development set: at the share a steady window
+    needs, a 5 deg top fin offset was named "starboard down")."""
+    from rudder_fd.chain.isolation import estimate_offset_deg
+
+    alloc = fit_allocation(_commands(np.linalg.pinv(moment_basis(D))), D, controls_roll=False)
+    held = np.radians([0.0, 0.0, elevators_deg, elevators_deg])
+    roll_res = sign * 1e-3 * 5.0 / estimate_offset_deg(1e-3, 2.0, fin, VEHICLE)
+    z = np.array([0.5, 4.0 * np.sign(roll_res), 0.0, 0.0])
+    answer = sign * np.radians(5.0) * alloc.compensation()[:, FINS.index(fin)]
+    named = {}
+    for share in (IsolationConfig().ramp_share, 0.5):
+        iso = Isolator(VEHICLE, alloc, 10.0, IsolationConfig(ramp_share=share))
+        rng = np.random.default_rng(5)
+        for _ in range(100):
+            iso.observe(np.zeros(4), 0.0, 2.0, held + rng.normal(0, 0.002, 4), 0.0)
+        found = None
+        for k in range(40):
+            cmd = held * max(0.0, 1.0 - (k + 1) / 20) + answer       # back to trim in 2 s
+            iso.observe(z, roll_res, 2.0, cmd + rng.normal(0, 0.002, 4), roll_res)
+            found = found or iso.isolate(None, 0.2 + 0.1 * k)
+        named[share] = found and found.fin
+    assert named[IsolationConfig().ramp_share] is None
+    assert named[0.5] in ('port', 'starboard')       # what the guard keeps out

@@ -278,6 +278,11 @@ class Candidate:
     fin: str
     sign: int
     offset_deg: float | None
+    attack_deg: float | None = None
+    """Set only on a decision made while the commands moved along the fin's compensation pattern
+    (:meth:`Isolator._steady`): the largest angle of attack (deg, command plus inflow, either
+    sign) the fin had from the baseline to now. A lost blade's apparent offset follows an angle
+    of attack the fin had, which a moving command has not let settle; see :meth:`Isolator.withdraw`."""
 
     @property
     def direction(self) -> Direction:
@@ -509,7 +514,19 @@ class Isolator:
         if offset is not None and abs(offset) < cfg.min_offset_deg:
             return None
         self._choice = (fin, sign)
-        return Candidate(fin, sign, offset)
+        if self._ramping is None:
+            return Candidate(fin, sign, offset)
+        i = FINS.index(fin)
+        attack = np.array(list(self._cmd)[-self._z.maxlen:])[:, i] + np.array(list(self._flow)[-self._z.maxlen:])[:, i]
+        widest = float(np.max(np.abs(attack)))
+        if self._base_attack is not None:
+            widest = max(widest, abs(float(self._base_attack[i])))
+        return Candidate(fin, sign, offset, math.degrees(widest))
+
+    def withdraw(self) -> None:
+        """Take back the decision just returned (the caller found its evidence not yet enough):
+        the next alarm tick decides afresh, on the same baseline."""
+        self._choice = None
 
     def _baseline(self, gap: int) -> np.ndarray | None:
         """Mean command of the latest quasi-steady window ending ``gap`` ticks or more ago, or None.

@@ -444,6 +444,12 @@ class Monitor:
             alarm = self.alarm.update(z)
             if any(alarm[i] for i in DEFLECTION_CHANNELS):
                 found = self.isolator.isolate(self.alarm.fault_window_s(), self.alarm.change_s())
+                if (found is not None and found.attack_deg is not None
+                        and not self.resolver.beyond_lost_blade(found.fin, found.offset_deg, found.attack_deg)):
+                    # decided while the commands still move: only an offset no lost blade at the
+                    # fin's angles of attack could show is named now, the rest once they hold still
+                    self.isolator.withdraw()
+                    found = None
                 if found is not None:
                     deflection = self._typed(frame.t, found, tf)
             else:

@@ -193,6 +193,19 @@ class TypeResolver:
         return (self._at_most(offset_deg, zero_lift)
                 and abs(offset_deg) >= abs(zero_lift) / self.config.lost_blade_ratio - tol)
 
+    def beyond_lost_blade(self, fin: str, offset_deg: float | None, attack_deg: float) -> bool:
+        """True if no lost blade can show this apparent offset (deg) on ``fin`` at an angle of
+        attack of at most ``attack_deg`` (deg, either sign): larger than :meth:`_at_most` allows
+        for the zero-lift offset of that angle, or, where the offset is the size of the
+        autopilot's compensation, of the angle the autopilot drives the dead fin to (``a / (1 -
+        h)``, :meth:`_initial`). False without an offset."""
+        if offset_deg is None:
+            return False
+        zero_lift = abs(attack_deg)
+        if not self.offset_follows_motion:
+            zero_lift /= 1.0 - self.leverage[FINS.index(fin)]
+        return abs(offset_deg) > self.config.lost_blade_ratio * zero_lift + self.tolerance(offset_deg)
+
     def _at_most(self, offset_deg: float, zero_lift: float) -> bool:
         """Of the zero-lift offset's sign and at most :attr:`ResolutionConfig.lost_blade_ratio` times it
         (plus the tolerance)."""

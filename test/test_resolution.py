@@ -227,3 +227,20 @@ def test_blade_load_evidence_finds_a_small_load_in_noise_and_never_a_lost_blade(
 def test_blade_load_evidence_checks_its_arguments():
     with pytest.raises(ValueError):
         BladeLoadEvidence(RATE, present_ratio=1.5)
+
+
+def test_beyond_lost_blade_bounds_a_dead_fins_apparent_offset_by_its_angles_of_attack():
+    """A lost blade's apparent offset is at most ``lost_blade_ratio`` times its zero-lift offset
+    plus the tolerance: that of the largest angle of attack the fin had where the estimate
+    follows the blade (roll free), of the angle the autopilot drives a dead fin to, ``a / (1 -
+    h)``, where the offset is the compensation's size (roll held). A decision made while the
+    commands move names a fin only beyond that."""
+    free = resolver()
+    assert free.beyond_lost_blade('port', -15.0, 2.0)            # 1.5 * 2 + 2.5 = 5.5 deg
+    assert not free.beyond_lost_blade('port', -5.0, 2.0)
+    assert not free.beyond_lost_blade('port', 15.0, 9.0)         # in a turn: 1.5 * 9 + 2.5 = 16 deg
+    assert not free.beyond_lost_blade('port', None, 0.0)         # no size: it cannot be ruled out
+    assert not free.beyond_lost_blade('port', 15.0, float('inf'))   # no angle before: nor can it
+    held = TypeResolver(RATE, has_current=True, offset_follows_motion=False, leverage=(0.75,) * 4)
+    assert not held.beyond_lost_blade('top', 15.0, 2.2)         # driven on to 2.2 / 0.25 = 8.8 deg: 15.7
+    assert held.beyond_lost_blade('top', 15.0, 1.5)             # 6 deg: 1.5 * 6 + 2.5 = 11.5

@@ -449,37 +449,3 @@ def test_a_depth_change_returning_along_an_elevators_pattern_is_not_named(fin, s
         named[share] = found and found.fin
     assert named[IsolationConfig().ramp_share] is None
     assert named[0.5] in ('port', 'starboard')       # what the guard keeps out
-
-
-@pytest.mark.parametrize('controls_roll', (True, False))
-def test_where_the_offset_is_sized_by_the_compensation_the_window_may_start_at_the_dated_change(controls_roll):
-    """Roll held: the offset is the compensation's size, measured against the baseline from the
-    change the alarm dates; the decision window may then hold the ticks between that change and
-    the alarm, and a change dated 1 s back is decided 1 s sooner. Roll free, the offset is the
-    window's mean roll balance, the fault's size only once the residual has built up as the
-    alarm marks: the window stays the alarm's own."""
-    from rudder_fd.chain.isolation import estimate_offset_deg
-
-    alloc = fit_allocation(_commands(np.linalg.pinv(moment_basis(D)), roll=controls_roll), D,
-                           controls_roll=controls_roll)
-    vehicle = dataclasses.replace(VEHICLE, controls_roll=controls_roll)
-    config = IsolationConfig()
-    iso = Isolator(vehicle, alloc, 10.0, config)
-    rng = np.random.default_rng(4)
-    base = np.radians([2.0, 1.0, -1.0, 0.5])
-    for _ in range(120):
-        iso.observe(np.zeros(4), 0.0, 2.0, base + rng.normal(0, 0.002, 4), 0.0)
-    answered = base + np.radians(8.0) * alloc.compensation()[:, FINS.index('starboard')]
-    roll_res = 0.0 if controls_roll else 1e-3 * 8.0 / estimate_offset_deg(1e-3, 2.0, 'starboard', VEHICLE)
-    roll = np.radians(0.5) * (-1 if controls_roll else 0)      # a held roll still gives way a little
-    for _ in range(10):                                        # the change, before the alarm
-        iso.observe(np.zeros(4), roll_res, 2.0, answered + rng.normal(0, 0.002, 4), roll)
-    z = np.array([3.0, 0.2 if controls_roll else 4.0 * np.sign(roll_res), 0.0, 0.5])
-    window = round(config.window_s * 10.0)
-    for k in range(window):
-        iso.observe(z, roll_res, 2.0, answered + rng.normal(0, 0.002, 4), roll)
-        found = iso.isolate(None, 1.0 + 0.1 * k)
-        if found is not None:
-            break
-    assert found is not None and found.fin == 'starboard'
-    assert k == (window - 11 if controls_roll else window - 1)

@@ -325,10 +325,6 @@ class Isolator:
         self.polarity = polarity_table(vehicle)
         self.compensation = allocation.compensation()        # (4, 4): column i per unit + offset on fin i
         self.roll_held = allocation.active[0]
-        # the offset is the compensation's size (measured against the baseline, from the change
-        # the alarm dates), not the roll balance's (a mean of the window's roll residual, which
-        # is the fault's size only once the residual has built up, as the alarm marks)
-        self._sized_by_compensation = self.roll_held or vehicle.fin_lift_coefficient() is None
         n = max(1, round(cfg.window_s * rate_hz))
         self._z: deque[np.ndarray] = deque(maxlen=n)
         self._roll: deque[float] = deque(maxlen=n)
@@ -363,7 +359,6 @@ class Isolator:
         """The alarm dropped: the next alarm starts a new decision."""
         self._ticks = 0
         self._gated = 0
-        self._lead = 0            # ticks of the dated change before this decision's first tick
         self._choice: tuple[str, int] | None = None
         self._ramping: frozenset[str] | None = None
         self._base: np.ndarray | None = None
@@ -458,8 +453,6 @@ class Isolator:
                 # dates began if that is earlier
                 back = 0 if change_s is None or self._fresh else round(change_s * self._rate_hz)
                 gap = max(self._gap, min(back, self._cmd.maxlen - self._base_n))
-                if self._sized_by_compensation:
-                    self._lead = min(back, self._z.maxlen)
             self._base = self._baseline(gap)
             if back > 0 and self._base is not None:
                 self._dated_baseline(back + self._dated_margin)
@@ -468,7 +461,7 @@ class Isolator:
             self.release()        # nothing isolated from this alarm: start over with a fresh baseline
             self._fresh = True
             return None
-        if self._ticks + self._lead < self._z.maxlen or (self._long_gap and self._base is None):
+        if self._ticks < self._z.maxlen or (self._long_gap and self._base is None):
             return None
         if self._since_saturated < self._settle or not self._steady():
             self._gated += 1      # a manoeuvre's tick does not count against the decision's time

@@ -232,8 +232,10 @@ class IsolationConfig:
         least this share of the command change since the baseline (squared norm; stricter than
         :data:`EXPLAINED_SHARE`): a manoeuvre's return along the same pattern leaves a change
         the fault's pattern does not explain. 0.8 was set on remus100's development
-        deflections (5 deg: the one run that struck in a depth manoeuvre's return), then run
-        once on the whole development set
+        deflections (5 deg: the one run that struck in a depth manoeuvre's return), before the
+        whole development set was run. A decision in such a window also needs an offset no
+        lost blade could show (:meth:`~rudder_fd.chain.resolution.TypeResolver.beyond_lost_blade`,
+        the monitor's check): a zigzag's yaw command lies along a rudder's pattern too
     """
 
     window_s: float = 1.5

@@ -512,7 +512,7 @@ class Isolator:
         if self._ramping is None:
             return Candidate(fin, sign, offset)
         i = FINS.index(fin)
-        attack = np.array(list(self._cmd)[-self._z.maxlen:])[:, i] + np.array(list(self._flow)[-self._z.maxlen:])[:, i]
+        attack = self._recent()[:, i] + np.array(list(self._flow)[-self._z.maxlen:])[:, i]
         widest = float(np.max(np.abs(attack)))
         if self._base_attack is not None:
             widest = max(widest, abs(float(self._base_attack[i])))

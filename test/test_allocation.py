@@ -79,7 +79,7 @@ def test_isolation_from_the_compensation_alone_when_roll_is_held(fin, sign):
         found = found or iso.isolate()
     assert found is not None and (found.fin, found.sign) == (fin, sign)
     assert found.offset_deg == pytest.approx(sign * 8.0, abs=0.5)
-    assert found.attack_deg is None                    # decided on held commands: no lost-blade check
+    assert found.attack_range_deg is None                    # decided on held commands: no lost-blade check
 
 
 def test_the_predictor_sees_the_commands_without_their_roll_part_where_roll_is_held():
@@ -409,14 +409,14 @@ def test_the_autopilot_winding_up_its_answer_to_an_offset_does_not_hold_the_deci
         assert (found is None) == (k < window - 1)
     assert np.degrees(np.ptp(iso._recent(), axis=0)).max() > config.steady_deg
     assert (found.fin, found.sign) == (fin, sign)
-    # decided in a ramp: the widest angle of attack the fin had (no inflow here), for the lost-blade check
+    # decided in a ramp: the range of angles of attack the fin had (no inflow here), for the lost-blade check
     i = FINS.index(fin)
-    widest = max(np.max(np.abs(iso._recent()[:, i])), abs(base[i]))
-    assert found.attack_deg == pytest.approx(np.degrees(widest))
+    angles = np.append(iso._recent()[:, i], base[i])
+    assert found.attack_range_deg == pytest.approx(np.degrees((angles.min(), angles.max())), abs=0.05)
     iso.withdraw()                                     # taken back: the next tick decides afresh
     iso.observe(z, roll_res, 2.0, cmd + rng.normal(0, 0.002, 4), roll_res)
     again = iso.isolate()
-    assert (again.fin, again.sign) == (fin, sign) and again.attack_deg is not None
+    assert (again.fin, again.sign) == (fin, sign) and again.attack_range_deg is not None
 
 
 @pytest.mark.parametrize('fin', ('top', 'bottom'))

@@ -1,3 +1,4 @@
+import math
 """The type resolver: lost blade or stuck offset, and the blade-load evidence that settles it."""
 import numpy as np
 import pytest
@@ -230,17 +231,25 @@ def test_blade_load_evidence_checks_its_arguments():
 
 
 def test_beyond_lost_blade_bounds_a_dead_fins_apparent_offset_by_its_angles_of_attack():
-    """A lost blade's apparent offset is at most ``lost_blade_ratio`` times its zero-lift offset
-    plus the tolerance: that of the largest angle of attack the fin had where the estimate
-    follows the blade (roll free), of the angle the autopilot drives a dead fin to, ``a / (1 -
-    h)``, where the offset is the compensation's size (roll held). A decision made while the
-    commands move names a fin only beyond that."""
+    """A lost blade's apparent offset is the zero-lift offset ``-(angle)`` of an angle of attack
+    the fin had, within the tolerance, or a small one of that sign at most ``lost_blade_ratio``
+    times it (roll free: the estimate follows the blade); where the offset is the
+    compensation's size (roll held), of the angle the autopilot drives the dead fin to, ``a /
+    (1 - h)``, at most that ratio times it. A decision made while the commands move names a fin
+    only beyond that, and an offset of the sign no angle gives is beyond it."""
     free = resolver()
-    assert free.beyond_lost_blade('port', -15.0, 2.0)            # 1.5 * 2 + 2.5 = 5.5 deg
-    assert not free.beyond_lost_blade('port', -5.0, 2.0)
-    assert not free.beyond_lost_blade('port', 15.0, 9.0)         # in a turn: 1.5 * 9 + 2.5 = 16 deg
-    assert not free.beyond_lost_blade('port', None, 0.0)         # no size: it cannot be ruled out
-    assert not free.beyond_lost_blade('port', 15.0, float('inf'))   # no angle before: nor can it
+    assert free.beyond_lost_blade('port', -15.0, (-2.0, 2.0))       # 1.5 * 2 + 2.5 = 5.5 deg
+    assert not free.beyond_lost_blade('port', -5.0, (-2.0, 2.0))
+    assert not free.beyond_lost_blade('port', -15.0, (-1.0, 14.0))  # zero-lift -14: within 2.5 deg
+    assert free.beyond_lost_blade('port', -18.0, (-1.0, 14.0))      # large: only within the tolerance
+    assert free.beyond_lost_blade('port', 15.0, (-1.0, 9.0))        # zero-lift offsets -9 .. 1 deg
+    assert free.beyond_lost_blade('port', 6.0, (0.0, 7.7))          # of the sign no angle gives
+    assert not free.beyond_lost_blade('port', 6.0, (-2.5, 7.7))     # 1.5 * 2.5 + 2.5 = 6.25: 6 < 10 deg, ...
+    assert free.beyond_lost_blade('port', 6.0, (-1.5, 7.7))         # ... 1.5 * 1.5 + 2.5 = 4.75 < 6
+    assert not free.beyond_lost_blade('port', None, (0.0, 0.0))     # no size: it cannot be ruled out
+    assert not free.beyond_lost_blade('port', 15.0, (-math.inf, math.inf))   # no angle before: nor can it
     held = TypeResolver(RATE, has_current=True, offset_follows_motion=False, leverage=(0.75,) * 4)
-    assert not held.beyond_lost_blade('top', 15.0, 2.2)         # driven on to 2.2 / 0.25 = 8.8 deg: 15.7
-    assert held.beyond_lost_blade('top', 15.0, 1.5)             # 6 deg: 1.5 * 6 + 2.5 = 11.5
+    assert not held.beyond_lost_blade('top', 15.0, (-2.2, 0.5))     # driven on to 2.2 / 0.25 = 8.8 deg: 15.7
+    assert held.beyond_lost_blade('top', 15.0, (-1.5, 0.5))         # 6 deg: 1.5 * 6 + 2.5 = 11.5
+    assert held.beyond_lost_blade('top', 15.0, (0.0, 5.0))          # a dead fin's compensation is -a / (1 - h)
+    assert not held.beyond_lost_blade('top', -15.0, (0.0, 5.0))     # 20 deg: 1.5 * 20 + 2.5

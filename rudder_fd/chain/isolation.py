@@ -280,11 +280,12 @@ class Candidate:
     fin: str
     sign: int
     offset_deg: float | None
-    attack_deg: float | None = None
+    attack_range_deg: tuple[float, float] | None = None
     """Set only on a decision made while the commands moved along the fin's compensation pattern
-    (:meth:`Isolator._steady`): the largest angle of attack (deg, command plus inflow, either
-    sign) the fin had from the baseline to now. A lost blade's apparent offset follows an angle
-    of attack the fin had, which a moving command has not let settle; see :meth:`Isolator.withdraw`."""
+    (:meth:`Isolator._steady`): the lowest and highest angle of attack (deg, signed, command
+    plus inflow) the fin had over the baseline and the decision window. A lost blade's apparent
+    offset follows an angle of attack the fin had, which a moving command has not let settle;
+    see :meth:`Isolator.withdraw`."""
 
     @property
     def direction(self) -> Direction:
@@ -513,10 +514,9 @@ class Isolator:
             return Candidate(fin, sign, offset)
         i = FINS.index(fin)
         attack = self._recent()[:, i] + np.array(list(self._flow)[-self._z.maxlen:])[:, i]
-        widest = float(np.max(np.abs(attack)))
         if self._base_attack is not None:
-            widest = max(widest, abs(float(self._base_attack[i])))
-        return Candidate(fin, sign, offset, math.degrees(widest))
+            attack = np.append(attack, self._base_attack[i])
+        return Candidate(fin, sign, offset, (math.degrees(float(np.min(attack))), math.degrees(float(np.max(attack)))))
 
     def withdraw(self) -> None:
         """Take back the decision just returned (the caller found its evidence not yet enough):

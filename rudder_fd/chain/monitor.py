@@ -444,8 +444,8 @@ class Monitor:
             alarm = self.alarm.update(z)
             if any(alarm[i] for i in DEFLECTION_CHANNELS):
                 found = self.isolator.isolate(self.alarm.fault_window_s(), self.alarm.change_s())
-                if (found is not None and found.attack_deg is not None
-                        and not self.resolver.beyond_lost_blade(found.fin, found.offset_deg, found.attack_deg)):
+                if (found is not None and found.attack_range_deg is not None
+                        and not self.resolver.beyond_lost_blade(found.fin, found.offset_deg, found.attack_range_deg)):
                     # decided while the commands still move: only an offset no lost blade at the
                     # fin's angles of attack could show is named now, the rest once they hold still
                     self.isolator.withdraw()

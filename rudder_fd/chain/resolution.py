@@ -193,18 +193,30 @@ class TypeResolver:
         return (self._at_most(offset_deg, zero_lift)
                 and abs(offset_deg) >= abs(zero_lift) / self.config.lost_blade_ratio - tol)
 
-    def beyond_lost_blade(self, fin: str, offset_deg: float | None, attack_deg: float) -> bool:
-        """True if no lost blade can show this apparent offset (deg) on ``fin`` at an angle of
-        attack of at most ``attack_deg`` (deg, either sign): larger than :meth:`_at_most` allows
-        for the zero-lift offset of that angle, or, where the offset is the size of the
-        autopilot's compensation, of the angle the autopilot drives the dead fin to (``a / (1 -
-        h)``, :meth:`_initial`). False without an offset."""
+    def beyond_lost_blade(self, fin: str, offset_deg: float | None, attack_range_deg: tuple[float, float]) -> bool:
+        """True if no lost blade can show this apparent offset (deg) on ``fin`` at any angle of
+        attack in ``attack_range_deg`` (lowest, highest; deg, signed): a lost blade's offset is
+        the zero-lift one ``-(angle)`` of some angle the fin had (the estimate lags a moving
+        blade, so any angle of the range), within the tolerance, or (:meth:`fits_lost_blade`) a
+        small one of that sign within :meth:`_at_most`. Where the offset is the size of the
+        autopilot's compensation, the angle is the one the autopilot drives the dead fin to,
+        ``a / (1 - h)`` (:meth:`_initial`), and :meth:`_at_most` bounds it at any size. Signed:
+        an offset of the sign no angle of the range gives is beyond a lost blade however small
+        the angles. False without an offset."""
         if offset_deg is None:
             return False
-        zero_lift = abs(attack_deg)
+        lo, hi = -attack_range_deg[1], -attack_range_deg[0]      # the zero-lift offsets
         if not self.offset_follows_motion:
-            zero_lift /= 1.0 - self.leverage[FINS.index(fin)]
-        return abs(offset_deg) > self.config.lost_blade_ratio * zero_lift + self.tolerance(offset_deg)
+            h = self.leverage[FINS.index(fin)]
+            lo, hi = lo / (1.0 - h), hi / (1.0 - h)
+        tol = self.tolerance(offset_deg)
+        if self.offset_follows_motion and lo - tol <= offset_deg <= hi + tol:
+            return False
+        widest = max(hi, 0.0) if offset_deg > 0 else max(-lo, 0.0)    # on the offset's side
+        if not self.offset_follows_motion or abs(offset_deg) < self.config.small_offset_deg:
+            if widest > 0 and abs(offset_deg) <= self.config.lost_blade_ratio * widest + tol:
+                return False
+        return True
 
     def _at_most(self, offset_deg: float, zero_lift: float) -> bool:
         """Of the zero-lift offset's sign and at most :attr:`ResolutionConfig.lost_blade_ratio` times it

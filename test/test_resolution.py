@@ -235,8 +235,9 @@ def test_beyond_lost_blade_bounds_a_dead_fins_apparent_offset_by_its_angles_of_a
     the fin had, within the tolerance, or a small one of that sign at most ``lost_blade_ratio``
     times it (roll free: the estimate follows the blade); where the offset is the
     compensation's size (roll held), of the angle the autopilot drives the dead fin to, ``a /
-    (1 - h)``, at most that ratio times it. A decision made while the commands move names a fin
-    only beyond that, and an offset of the sign no angle gives is beyond it."""
+    (1 - h)``, at most that ratio times it, of either sign (the compensation's sign is a pattern
+    match's). A decision made while the commands move names a fin only beyond that; where roll
+    is free, an offset of the sign no angle gives is beyond it."""
     free = resolver()
     assert free.beyond_lost_blade('port', -15.0, (-2.0, 2.0))       # 1.5 * 2 + 2.5 = 5.5 deg
     assert not free.beyond_lost_blade('port', -5.0, (-2.0, 2.0))
@@ -251,5 +252,4 @@ def test_beyond_lost_blade_bounds_a_dead_fins_apparent_offset_by_its_angles_of_a
     held = TypeResolver(RATE, has_current=True, offset_follows_motion=False, leverage=(0.75,) * 4)
     assert not held.beyond_lost_blade('top', 15.0, (-2.2, 0.5))     # driven on to 2.2 / 0.25 = 8.8 deg: 15.7
     assert held.beyond_lost_blade('top', 15.0, (-1.5, 0.5))         # 6 deg: 1.5 * 6 + 2.5 = 11.5
-    assert held.beyond_lost_blade('top', 15.0, (0.0, 5.0))          # a dead fin's compensation is -a / (1 - h)
-    assert not held.beyond_lost_blade('top', -15.0, (0.0, 5.0))     # 20 deg: 1.5 * 20 + 2.5
+    assert not held.beyond_lost_blade('top', 15.0, (0.0, 2.2))      # unsigned: the sign is a pattern match's

@@ -195,28 +195,26 @@ class TypeResolver:
 
     def beyond_lost_blade(self, fin: str, offset_deg: float | None, attack_range_deg: tuple[float, float]) -> bool:
         """True if no lost blade can show this apparent offset (deg) on ``fin`` at any angle of
-        attack in ``attack_range_deg`` (lowest, highest; deg, signed): a lost blade's offset is
-        the zero-lift one ``-(angle)`` of some angle the fin had (the estimate lags a moving
-        blade, so any angle of the range), within the tolerance, or (:meth:`fits_lost_blade`) a
-        small one of that sign within :meth:`_at_most`. Where the offset is the size of the
-        autopilot's compensation, the angle is the one the autopilot drives the dead fin to,
-        ``a / (1 - h)`` (:meth:`_initial`), and :meth:`_at_most` bounds it at any size. Signed:
-        an offset of the sign no angle of the range gives is beyond a lost blade however small
-        the angles. False without an offset."""
+        attack in ``attack_range_deg`` (lowest, highest; deg, signed). Where the estimate
+        follows the blade (roll free), a lost blade's offset is the zero-lift one ``-(angle)``
+        of some angle of the range (the estimate lags a moving blade) within the tolerance, or
+        a small one of that sign within :meth:`_at_most` (:meth:`fits_lost_blade`): an offset of
+        the sign no angle gives is beyond it however small the angles. Where the offset is the
+        size of the autopilot's compensation (roll held), its sign comes from matching a
+        pattern, not from a measured moment, so the bound is unsigned: :meth:`_at_most` of the
+        widest angle driven on to ``a / (1 - h)`` (:meth:`_initial`). False without an offset."""
         if offset_deg is None:
             return False
         lo, hi = -attack_range_deg[1], -attack_range_deg[0]      # the zero-lift offsets
-        if not self.offset_follows_motion:
-            h = self.leverage[FINS.index(fin)]
-            lo, hi = lo / (1.0 - h), hi / (1.0 - h)
         tol = self.tolerance(offset_deg)
-        if self.offset_follows_motion and lo - tol <= offset_deg <= hi + tol:
+        if not self.offset_follows_motion:
+            widest = max(abs(lo), abs(hi)) / (1.0 - self.leverage[FINS.index(fin)])
+            return abs(offset_deg) > self.config.lost_blade_ratio * widest + tol
+        if lo - tol <= offset_deg <= hi + tol:
             return False
         widest = max(hi, 0.0) if offset_deg > 0 else max(-lo, 0.0)    # on the offset's side
-        if not self.offset_follows_motion or abs(offset_deg) < self.config.small_offset_deg:
-            if widest > 0 and abs(offset_deg) <= self.config.lost_blade_ratio * widest + tol:
-                return False
-        return True
+        return not (abs(offset_deg) < self.config.small_offset_deg and widest > 0
+                    and abs(offset_deg) <= self.config.lost_blade_ratio * widest + tol)
 
     def _at_most(self, offset_deg: float, zero_lift: float) -> bool:
         """Of the zero-lift offset's sign and at most :attr:`ResolutionConfig.lost_blade_ratio` times it

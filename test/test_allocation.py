@@ -79,7 +79,7 @@ def test_isolation_from_the_compensation_alone_when_roll_is_held(fin, sign):
         found = found or iso.isolate()
     assert found is not None and (found.fin, found.sign) == (fin, sign)
     assert found.offset_deg == pytest.approx(sign * 8.0, abs=0.5)
-    assert found.attack_range_deg is None                    # decided on held commands: no lost-blade check
+    assert found.attack_range_deg is None              # decided on held commands: no lost-blade check
 
 
 def test_the_predictor_sees_the_commands_without_their_roll_part_where_roll_is_held():

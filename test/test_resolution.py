@@ -1,5 +1,6 @@
-import math
 """The type resolver: lost blade or stuck offset, and the blade-load evidence that settles it."""
+import math
+
 import numpy as np
 import pytest
 

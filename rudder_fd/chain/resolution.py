@@ -201,8 +201,9 @@ class TypeResolver:
         a small one of that sign within :meth:`_at_most` (:meth:`fits_lost_blade`): an offset of
         the sign no angle gives is beyond it however small the angles. Where the offset is the
         size of the autopilot's compensation (roll held), its sign comes from matching a
-        pattern, not from a measured moment, so the bound is unsigned: :meth:`_at_most` of the
-        widest angle driven on to ``a / (1 - h)`` (:meth:`_initial`). False without an offset."""
+        pattern, not from a measured moment, so the bound is unsigned: ``lost_blade_ratio``
+        times the widest angle driven on to ``a / (1 - h)`` (:meth:`_initial`) plus the
+        tolerance. False without an offset."""
         if offset_deg is None:
             return False
         lo, hi = -attack_range_deg[1], -attack_range_deg[0]      # the zero-lift offsets
@@ -212,9 +213,8 @@ class TypeResolver:
             return abs(offset_deg) > self.config.lost_blade_ratio * widest + tol
         if lo - tol <= offset_deg <= hi + tol:
             return False
-        widest = max(hi, 0.0) if offset_deg > 0 else max(-lo, 0.0)    # on the offset's side
-        return not (abs(offset_deg) < self.config.small_offset_deg and widest > 0
-                    and abs(offset_deg) <= self.config.lost_blade_ratio * widest + tol)
+        return not (abs(offset_deg) < self.config.small_offset_deg
+                    and self._at_most(offset_deg, hi if offset_deg > 0 else lo))   # the widest on its side
 
     def _at_most(self, offset_deg: float, zero_lift: float) -> bool:
         """Of the zero-lift offset's sign and at most :attr:`ResolutionConfig.lost_blade_ratio` times it

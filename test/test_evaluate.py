@@ -132,8 +132,8 @@ def test_a_bad_parameter_file_stops_evaluate_before_any_work(tmp_path, capsys):
     assert not (tmp_path / 'w' / 'train_bags').exists()
 
 
-def test_the_locked_families_fly_their_shapes():
-    """Racetrack: laps of one loop, parallel legs opposite ways joined by 90 deg corners; helix:
+def test_the_spent_locked_families_fly_their_shapes():
+    """The fourth locked set's families, development families since: racetrack: laps of one loop, parallel legs opposite ways joined by 90 deg corners; helix:
     heading steps one way round, shallow (4-15 m) and deep (30-50 m) in turn; terrain: depth
     steps of at most 12 m within 4-50 m."""
     import math
@@ -141,7 +141,7 @@ def test_the_locked_families_fly_their_shapes():
     from rudder_fd.evaluation import suite
 
     for seed in range(5):
-        mission, env = suite.LOCKED_FAMILIES['locked4_racetrack'](np.random.default_rng([seed, 7]), 1800.0)
+        mission, env = suite.DEV_FAMILIES['dev_racetrack'](np.random.default_rng([seed, 7]), 1800.0)
         pts = [(p['north_m'], p['east_m']) for p in mission['waypoints']]
         assert pts[4:8] == pts[:4] and pts[3] == (0.0, 0.0)           # laps of one closed loop
         legs = [np.subtract(b, a) for a, b in zip(pts, pts[1:4])]
@@ -152,17 +152,90 @@ def test_the_locked_families_fly_their_shapes():
         assert 0.1 <= env['current']['speed_mps'] <= 0.5
         assert all(4 <= p['depth_m'] <= 50 for p in mission['waypoints'])
 
-        mission, _ = suite.LOCKED_FAMILIES['locked4_helix'](np.random.default_rng([seed, 7]), 1800.0)
+        mission, _ = suite.DEV_FAMILIES['dev_helix'](np.random.default_rng([seed, 7]), 1800.0)
         headings = [p['heading_deg'] for p in mission['schedule'] if 'heading_deg' in p]
         steps = [(b - a + 180) % 360 - 180 for a, b in zip(headings, headings[1:])]
         assert len(set(np.sign(steps))) == 1 and all(29.9 <= abs(d) <= 90.1 for d in steps)   # one way round
         depths = [p['depth_m'] for p in mission['schedule'] if 'depth_m' in p]
         assert all(30 <= d <= 50 for d in depths[1::2]) and all(4 <= d <= 15 for d in depths[0::2])
 
-        mission, _ = suite.LOCKED_FAMILIES['locked4_terrain'](np.random.default_rng([seed, 7]), 1800.0)
+        mission, _ = suite.DEV_FAMILIES['dev_terrain'](np.random.default_rng([seed, 7]), 1800.0)
         depths = [p['depth_m'] for p in mission['schedule'] if 'depth_m' in p]
         assert all(4 <= d <= 50 for d in depths)
         assert all(abs(b - a) <= 12.05 for a, b in zip(depths, depths[1:]))
+
+
+def test_the_locked_families_fly_their_shapes():
+    """Orbit: closed laps of 12 waypoints at one radius (50-150 m) and depth; sprint: new speeds
+    within 1.5-2.5 m/s and depth steps of at most 10 m; dive: depth changes of 15 m or more,
+    course changes of 20-150 deg. Every draw is a valid scenario on every variant."""
+    import math
+
+    from rudder_fd.evaluation import suite
+    from rudder_fd.evaluation.runner import run_scenario
+
+    for seed in range(5):
+        mission, env = suite.LOCKED_FAMILIES['locked5_orbit'](np.random.default_rng([seed, 7]), 1800.0)
+        pts = mission['waypoints']
+        lap = [(p['north_m'], p['east_m']) for p in pts[:13]]
+        centre = np.mean(lap[:12], axis=0)
+        radii = [math.dist(centre, q) for q in lap]
+        assert 49.5 <= min(radii) and max(radii) <= 150.5 and max(radii) - min(radii) < 0.5
+        assert math.dist(lap[0], lap[12]) < 0.2 and len({p['depth_m'] for p in pts[:13]}) == 1
+        assert env['current']['speed_mps'] <= 0.5 and env['waves']['significant_height_m'] <= 2.5
+
+        mission, _ = suite.LOCKED_FAMILIES['locked5_sprint'](np.random.default_rng([seed, 7]), 1800.0)
+        speeds = [p['speed_mps'] for p in mission['schedule'] if 'speed_mps' in p]
+        depths = [p['depth_m'] for p in mission['schedule'] if 'depth_m' in p]
+        assert len(speeds) > 10 and all(1.5 <= v <= 2.5 for v in speeds)
+        assert all(4 <= d <= 50 for d in depths) and all(abs(b - a) <= 10.05 for a, b in zip(depths, depths[1:]))
+
+        mission, _ = suite.LOCKED_FAMILIES['locked5_dive'](np.random.default_rng([seed, 7]), 1800.0)
+        depths = [p['depth_m'] for p in mission['schedule'] if 'depth_m' in p]
+        headings = [p['heading_deg'] for p in mission['schedule'] if 'heading_deg' in p]
+        steps = [abs((b - a + 180) % 360 - 180) for a, b in zip(headings, headings[1:])]
+        assert all(abs(b - a) >= 14.95 for a, b in zip(depths, depths[1:])) and all(4 <= d <= 50 for d in depths)
+        assert all(19.9 <= d <= 150.1 for d in steps)
+        times = [p['t_s'] for p in mission['schedule']]
+        assert times == sorted(times) and len(set(times)) == len(times)
+
+    for run in suite.fault_runs('locked', suite.FULL_PLANS['locked'])[:12]:
+        for config in suite.CONFIGS:
+            run_scenario(run, config)
+
+
+def test_every_fin_and_direction_flies_several_families():
+    """A size's runs come in rounds of the 8 fins and directions; the families are shifted each
+    round, so no fin and direction flies one family only."""
+    from rudder_fd.evaluation import suite
+
+    for set_name in ('dev', 'locked'):
+        seen: dict[str, set[str]] = {}
+        for run in suite.fault_runs(set_name, suite.FULL_PLANS[set_name]):
+            if run.kind == 'deflection' and run.degrees == 15.0:
+                seen.setdefault(run.label.rsplit('_', 1)[0], set()).add(run.family)
+        assert len(seen) == 8 and all(len(f) == len(set(f)) and len(f) >= 3 for f in seen.values())
+
+
+def test_a_new_family_changes_no_training_key(monkeypatch):
+    """What a run flies is keyed by its scenario, not by suite.py's text: a family added or
+    changed leaves the simulator hash and the training missions' keys as they were, and changes
+    the key of the runs that fly it."""
+    from rudder_fd.evaluation import runner, suite
+
+    config = CONFIG_BY_NAME['remus100_roll']
+    assert not any('suite' in part for part in runner.SIM_SOURCES)
+    train_keys = [runner._scenario_key(r, config) for r in train_runs(quick=False)]
+    run = suite.fault_runs('dev', suite.FULL_PLANS['dev'])[0]
+    before = runner._scenario_key(run, config)
+
+    def other(rng, duration):
+        mission, env = suite._dev_schedule(rng, duration)
+        return {**mission, 'speed_mps': 1.5}, env
+
+    monkeypatch.setitem(suite.FAMILIES, run.family, other)
+    assert runner._scenario_key(run, config) != before
+    assert [runner._scenario_key(r, config) for r in train_runs(quick=False)] == train_keys
 
 
 def test_a_kept_bag_is_simulated_again_when_the_simulator_changed(tmp_path):

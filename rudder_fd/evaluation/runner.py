@@ -3,8 +3,9 @@ resumable.
 
 Every result is cached under ``WORK/results`` with a key of the code version (a hash of the
 simulator's and of the detection chain's sources), the run (family, seed, fault, duration),
-the vehicle variant and the model's hash: an interrupted evaluation resumes where it stopped,
-and a change of the code or the model recomputes exactly what it affects. Fault and healthy
+the scenario it flies, the vehicle variant and the model's hash: an interrupted evaluation
+resumes where it stopped, and a change of the code, a mission or the model recomputes exactly
+what it affects (a family added to ``suite.py`` runs its own missions, and retrains nothing). Fault and healthy
 bags are deleted once analyzed (``keep_bags`` keeps them); the training bags are kept.
 """
 from __future__ import annotations
@@ -30,7 +31,9 @@ from rudder_fd.evaluation.suite import (CONFIG_BY_NAME, FAMILIES, FULL_PLANS, LO
 
 PACKAGE = Path(__file__).resolve().parent.parent
 SIM_SOURCES = ('sim', 'vehicle.py', 'fins.py', 'faults.py', 'samples.py', 'bag/writer.py', 'data',
-               'evaluation/suite.py', '../msg_adapters/convert.py')
+               '../msg_adapters/convert.py')
+"""The simulator's code. ``evaluation/suite.py`` is not in it: what a run flies is keyed by its
+scenario itself (:func:`run_scenario`), so a new mission family does not retrain the models."""
 CHAIN_SOURCES = ('chain', 'training.py', 'analysis.py', 'report.py', 'bag/samples.py', 'bag/reader.py',
                  'bag/salvage.py', 'params.py',
                  'vehicle.py', 'faults.py', 'fins.py', 'samples.py', '../msg_adapters')
@@ -116,17 +119,27 @@ def _sim_code() -> str:
     return source_hash(SIM_SOURCES)
 
 
+def run_scenario(run: Run, config: Config):
+    """The scenario ``run`` flies on ``config`` (a benchmark family's draw, or a library mission)."""
+    from rudder_fd.sim.scenario import load_scenario, scenario_from_dict
+
+    if run.family in FAMILIES:
+        return scenario_from_dict(scenario_data(run, config), run.label)
+    scenario = load_scenario(run.family).with_duration(run.duration_s).with_roll_control(config.roll_control)
+    return dataclasses.replace(scenario, vehicle=config.vehicle)
+
+
+def _scenario_key(run: Run, config: Config) -> dict[str, Any]:
+    """What a cache key holds of the mission a run flies: its seed and its whole scenario."""
+    return {'seed': run.seed, 'scenario': run_scenario(run, config).to_dict()}
+
+
 def simulate(run: Run, config: Config, out: Path) -> Path:
     """Simulate ``run`` on ``config`` into ``out``; a bag already there is kept only if it holds
     this very run (scenario and seed) and was made by this simulator code (:data:`SIM_STAMP`)."""
     from rudder_fd.sim.run import simulate_to_bag
-    from rudder_fd.sim.scenario import load_scenario, scenario_from_dict
 
-    if run.family in FAMILIES:
-        scenario = scenario_from_dict(scenario_data(run, config), run.label)
-    else:
-        scenario = load_scenario(run.family).with_duration(run.duration_s).with_roll_control(config.roll_control)
-        scenario = dataclasses.replace(scenario, vehicle=config.vehicle)
+    scenario = run_scenario(run, config)
     truth, stamp = out / 'truth.json', out / SIM_STAMP
     try:
         old = json.loads(truth.read_text())
@@ -315,13 +328,15 @@ def evaluate(options: Options, work: Path, out: Path, log: Callable[[str], None]
     bag_tasks = [(train_bags_task, (c.name, str(work), options.quick),
                   work / 'results' / 'train_bags' / f'{c.name}.json',
                   # SIM_STAMP: bags made before the stamp existed are made (stamped) here, once
-                  _key('train bags', sim_hash, SIM_STAMP, c.name, options.quick)) for c in configs]
+                  _key('train bags', sim_hash, SIM_STAMP, c.name, options.quick,
+                       [_scenario_key(r, c) for r in train_runs(options.quick)])) for c in configs]
     _run_all(bag_tasks, options.workers, log)       # first, so no two trainings simulate the same bag
     train_tasks = []
     for c in configs:
         for method in (methods if c.name == table5_config else ('svd-lstm',)):
             key = _key('train', sim_hash, train_hash, _training_defaults(), c.name, method, epochs, options.quick,
-                       [dataclasses.asdict(r) for r in train_runs(options.quick)])
+                       [dataclasses.asdict(r) for r in train_runs(options.quick)],
+                       [_scenario_key(r, c) for r in train_runs(options.quick)])
             train_tasks.append((train_task, (c.name, str(work), options.quick, method, epochs),
                                 work / 'results' / 'train' / c.name / f'{method}.json', key))
     trained = _run_all(train_tasks, options.workers, log)
@@ -345,7 +360,7 @@ def evaluate(options: Options, work: Path, out: Path, log: Callable[[str], None]
                     analyses += [(m, 'cusum') for m in methods if m != 'svd-lstm']
                 if c.name == table5_config and run.kind == 'deflection' and run.degrees == 15.0:
                     analyses.append(('svd-lstm', 'persistence'))
-                key = _key('run', sim_hash, chain_hash, c.name, dataclasses.asdict(run), analyses,
+                key = _key('run', sim_hash, chain_hash, c.name, dataclasses.asdict(run), _scenario_key(run, c), analyses,
                            {m: model_sha[c.name][m] for m, _ in analyses}, params_key)
                 tasks.append((run_task, (run, c.name, set_name, str(work), models[c.name], tuple(analyses),
                                          options.keep_bags, params_file),

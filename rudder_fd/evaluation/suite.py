@@ -8,7 +8,7 @@ Three sets, disjoint in mission families and in seeds (DESIGN.md, "How results a
 * **dev** -- the development set, for tuning: :data:`DEV_FAMILIES`, seeds from
   :data:`DEV_SEED`;
 * **locked** -- the locked test set, run to report and never to tune: :data:`LOCKED_FAMILIES`
-  (other routes -- racetracks, helices, terrain following -- speeds
+  (other routes -- station orbits, speed work, long climbs and dives -- speeds
   1.5-2.5 m/s, depths to 50 m, sea states to Hs 2.5 m and currents to 0.5 m/s), seeds from
   :data:`LOCKED_SEED`. When a change is made because of a locked result, the set is spent:
   draw a new one (change :data:`LOCKED_SEED` and the families) and say so in docs/evaluation.md.
@@ -30,12 +30,13 @@ from rudder_fd.fins import FINS
 
 TRAIN_SEED: Final[int] = 101
 DEV_SEED: Final[int] = 10_000
-LOCKED_SEED: Final[int] = 110_000
-"""The fourth locked set. The first (seed 50000, families locked_*) was spent by the fix that
+LOCKED_SEED: Final[int] = 130_000
+"""The fifth locked set. The first (seed 50000, families locked_*) was spent by the fix that
 followed its fourth run, the second (seed 70000, families locked2_*) by the training missions
 added after its first run, the third (seed 90000, families locked3_*: expanding squares, depth
-yo-yos, stars) by the development family and pitch-alarm change that followed its fourth run
-(docs/evaluation.md)."""
+yo-yos, stars) by the development family and pitch-alarm change that followed its fourth run,
+the fourth (seed 110000, families locked4_*: racetracks, helices, terrain following) by moving
+its families into the development set after its eighth run (docs/evaluation.md)."""
 
 TRAIN_SCENARIOS: Final[tuple[str, ...]] = ('healthy_survey', 'healthy_turns', 'healthy_zigzag',
                                            'healthy_depth_changes', 'healthy_rough', 'healthy_combined', 'healthy_mixed',
@@ -190,7 +191,7 @@ def _dev_transit(rng, duration):
     return mission, _environment(rng, (0.2, 0.5), (0.0, 2.5))
 
 
-def _locked_racetrack(rng, duration):
+def _dev_racetrack(rng, duration):
     """A racetrack: two parallel legs of 300-800 m joined by 180 deg turns (two 90 deg corners
     50-150 m apart), a new depth (4-50 m) at every corner, in a current of 0.1-0.5 m/s."""
     speed = round(float(rng.uniform(1.5, 2.5)), 2)
@@ -211,7 +212,7 @@ def _locked_racetrack(rng, duration):
     return mission, _environment(rng, (0.1, 0.5), (0.0, 2.5))
 
 
-def _locked_helix(rng, duration):
+def _dev_helix(rng, duration):
     """A helix: heading steps of 30-90 deg every 20-50 s, always the same way round, while the
     depth alternates between 4-15 m and 30-50 m every second step (spiral climbs and dives)."""
     turn = float(rng.choice((-1, 1)))
@@ -234,7 +235,7 @@ def _locked_helix(rng, duration):
     return mission, _environment(rng, (0.0, 0.4), (0.5, 2.5))
 
 
-def _locked_terrain(rng, duration):
+def _dev_terrain(rng, duration):
     """Terrain following: depth steps of 3-12 m every 20-60 s within 4-50 m on a near-constant
     heading (10-40 deg course changes every few minutes), some speed changes."""
     heading = float(rng.uniform(0, 360))
@@ -255,6 +256,83 @@ def _locked_terrain(rng, duration):
         t += float(rng.uniform(20, 60))
     mission = _schedule_mission(points)
     return mission, _environment(rng, (0.0, 0.5), (0.0, 2.5))
+
+
+def _locked_orbit(rng, duration):
+    """Station orbits: 1-2 laps round a point at a radius of 50-150 m (12 waypoints a lap, either
+    way round), each at its own depth (4-50 m), joined by transits of 200-500 m."""
+    speed = round(float(rng.uniform(1.5, 2.5)), 2)
+    centre = np.zeros(2)
+    points, travelled = [], 0.0
+    while travelled < speed * duration * 1.3:
+        radius, way = float(rng.uniform(50, 150)), float(rng.choice((-1, 1)))
+        depth = round(float(rng.uniform(4, 50)), 1)
+        start = float(rng.uniform(0, 2 * math.pi))
+        laps = int(rng.integers(1, 3))
+        for k in range(12 * laps + 1):
+            a = start + way * 2 * math.pi * k / 12
+            points.append({'north_m': round(float(centre[0] + radius * math.cos(a)), 1),
+                           'east_m': round(float(centre[1] + radius * math.sin(a)), 1), 'depth_m': depth})
+        travelled += 2 * math.pi * radius * laps
+        leg, bearing = float(rng.uniform(200, 500)), float(rng.uniform(0, 2 * math.pi))
+        centre = centre + (leg + radius) * np.array([math.cos(bearing), math.sin(bearing)])
+        travelled += leg
+    first = points[0]
+    mission = {'kind': 'waypoints', 'speed_mps': speed, 'depth_m': first['depth_m'],
+               'heading_deg': round(math.degrees(math.atan2(first['east_m'], first['north_m'])) % 360, 1),
+               'waypoints': points}
+    return mission, _environment(rng, (0.0, 0.5), (0.0, 2.5))
+
+
+def _locked_sprint(rng, duration):
+    """Speed work: every 30-90 s a new speed (1.5-2.5 m/s, seven times in ten), a course change of
+    5-60 deg (six in ten) and a depth step of 2-10 m within 4-50 m (half the time)."""
+    heading, depth = float(rng.uniform(0, 360)), float(rng.uniform(8, 45))
+    points = [{'t_s': 0.0, 'depth_m': round(depth, 1), 'heading_deg': round(heading, 1),
+               'speed_mps': round(float(rng.uniform(1.5, 2.5)), 2)}]
+    t = float(rng.uniform(30, 90))
+    while t < duration:
+        p: dict[str, Any] = {'t_s': round(t, 1)}
+        if rng.random() < 0.7:
+            p['speed_mps'] = round(float(rng.uniform(1.5, 2.5)), 2)
+        if rng.random() < 0.6:
+            heading = (heading + float(rng.choice((-1, 1))) * float(rng.uniform(5, 60))) % 360
+            p['heading_deg'] = round(heading, 1)
+        if rng.random() < 0.5:
+            depth = min(50.0, max(4.0, depth + float(rng.choice((-1, 1))) * float(rng.uniform(2, 10))))
+            p['depth_m'] = round(depth, 1)
+        if len(p) > 1:
+            points.append(p)
+        t += float(rng.uniform(30, 90))
+    return _schedule_mission(points), _environment(rng, (0.0, 0.5), (0.0, 2.5))
+
+
+def _locked_dive(rng, duration):
+    """Long climbs and dives: a new depth every 80-200 s at least 15 m from the last (4-50 m),
+    and, on their own clock, course changes of 20-150 deg either way every 25-80 s."""
+    depth = float(rng.uniform(4, 50))
+    points = [{'t_s': 0.0, 'depth_m': round(depth, 1), 'heading_deg': round(float(rng.uniform(0, 360)), 1),
+               'speed_mps': round(float(rng.uniform(1.5, 2.5)), 2)}]
+    setpoints: dict[float, dict[str, Any]] = {}
+    t = float(rng.uniform(30, 80))
+    while t < duration:
+        while True:
+            new = float(rng.uniform(4, 50))
+            if abs(new - depth) >= 15.0:
+                break
+        depth = new
+        setpoints.setdefault(round(t, 1), {})['depth_m'] = round(depth, 1)
+        t += float(rng.uniform(80, 200))
+    heading, t = points[0]['heading_deg'], float(rng.uniform(20, 60))
+    while t < duration:
+        heading = (heading + float(rng.choice((-1, 1))) * float(rng.uniform(20, 150))) % 360
+        entry = setpoints.setdefault(round(t, 1), {})
+        entry['heading_deg'] = round(heading, 1)
+        if rng.random() < 0.2:
+            entry['speed_mps'] = round(float(rng.uniform(1.5, 2.5)), 2)
+        t += float(rng.uniform(25, 80))
+    points += [{'t_s': t, **setpoints[t]} for t in sorted(setpoints)]
+    return _schedule_mission(points), _environment(rng, (0.0, 0.5), (0.0, 2.5))
 
 
 ENVELOPE_SEED: Final[int] = 20_000
@@ -297,16 +375,21 @@ def envelope_scenario_yaml(k: int) -> str:
 Family = Callable[[np.random.Generator, float], tuple[dict[str, Any], dict[str, Any]]]
 
 DEV_FAMILIES: Final[dict[str, Family]] = {'dev_schedule': _dev_schedule, 'dev_lawnmower': _dev_lawnmower,
-                                          'dev_zigzag': _dev_zigzag, 'dev_rough': _dev_rough, 'dev_transit': _dev_transit}
+                                          'dev_zigzag': _dev_zigzag, 'dev_rough': _dev_rough, 'dev_transit': _dev_transit,
+                                          'dev_racetrack': _dev_racetrack, 'dev_helix': _dev_helix,
+                                          'dev_terrain': _dev_terrain}
 """dev_zigzag (rough-water zigzags) since the fourth run of the first locked set, dev_rough (hard
 turns with depth and speed changes in waves) since the first run of the second: their false
 alarms had no counterpart here; dev_transit (waypoint transits to 50 m depth in 0.2-0.5 m/s
 currents) since the fourth run of the third, whose roll-held false alarms rose with the shift
-detector while this set's did not (the envelope's deep and strong-current edge was missing here)."""
-LOCKED_FAMILIES: Final[dict[str, Family]] = {'locked4_racetrack': _locked_racetrack, 'locked4_helix': _locked_helix,
-                                             'locked4_terrain': _locked_terrain}
-LOCKED_ROUTES: Final[str] = ('racetracks of long parallel legs, helices of spiral climbs and dives, terrain '
-                             'following in depth steps')
+detector while this set's did not (the envelope's deep and strong-current edge was missing here);
+dev_racetrack, dev_helix and dev_terrain are the fourth locked set's families (locked4_*), spent
+after its eighth run: there 4-7 of 64 15 deg deflections per variant were named on the wrong fin
+or missed while this set named all of its own (24 of 24), so it had nothing left to tune on."""
+LOCKED_FAMILIES: Final[dict[str, Family]] = {'locked5_orbit': _locked_orbit, 'locked5_sprint': _locked_sprint,
+                                             'locked5_dive': _locked_dive}
+LOCKED_ROUTES: Final[str] = ('station orbits of 50-150 m radius joined by transits, speed work with course and '
+                             'depth steps, long climbs and dives with course changes on their own clock')
 """The locked families' routes, in words (docs/evaluation.md)."""
 FAMILIES: Final[dict[str, Family]] = {**DEV_FAMILIES, **LOCKED_FAMILIES}
 
@@ -371,7 +454,9 @@ def fault_runs(set_name: str, plan: SetPlan, fins: tuple[str, ...] = FINS) -> li
         nonlocal seed
         seed += 1
         onset = round(float(rng.uniform(*ONSET_RANGE_S)), 1)
-        family = families[len(runs) % len(families)]
+        # one family after another, shifted by one each round: with as many families as a size has
+        # fins and directions (8), each fin and direction would otherwise fly one family only
+        family = families[(len(runs) + len(runs) // len(families)) % len(families)]
         runs.append(Run(label, family, seed, onset + AFTER_ONSET_S[kind], kind, fault.replace('@', f'@{onset:g}'),
                         degrees))
 

@@ -133,9 +133,9 @@ def test_a_bad_parameter_file_stops_evaluate_before_any_work(tmp_path, capsys):
 
 
 def test_the_spent_locked_families_fly_their_shapes():
-    """The fourth locked set's families, development families since: racetrack: laps of one loop, parallel legs opposite ways joined by 90 deg corners; helix:
-    heading steps one way round, shallow (4-15 m) and deep (30-50 m) in turn; terrain: depth
-    steps of at most 12 m within 4-50 m."""
+    """The fourth locked set's families, development families since. Racetrack: laps of one loop,
+    parallel legs opposite ways joined by 90 deg corners; helix: heading steps one way round,
+    shallow (4-15 m) and deep (30-50 m) in turn; terrain: depth steps of at most 12 m in 4-50 m."""
     import math
 
     from rudder_fd.evaluation import suite
@@ -166,9 +166,10 @@ def test_the_spent_locked_families_fly_their_shapes():
 
 
 def test_the_locked_families_fly_their_shapes():
-    """Orbit: closed laps of 12 waypoints at one radius (50-150 m) and depth; sprint: new speeds
-    within 1.5-2.5 m/s and depth steps of at most 10 m; dive: depth changes of 15 m or more,
-    course changes of 20-150 deg. Every draw is a valid scenario on every variant."""
+    """Orbit: closed laps of 12 waypoints at one radius (50-150 m) and depth, transits of 200-500
+    m, route for the whole run; sprint: new speeds within 1.5-2.5 m/s and depth steps of at most
+    10 m; dive: depth changes of 15 m or more, course changes of 20-150 deg. The first locked runs
+    are valid scenarios on every variant."""
     import math
 
     from rudder_fd.evaluation import suite
@@ -183,6 +184,10 @@ def test_the_locked_families_fly_their_shapes():
         assert 49.5 <= min(radii) and max(radii) <= 150.5 and max(radii) - min(radii) < 0.5
         assert math.dist(lap[0], lap[12]) < 0.2 and len({p['depth_m'] for p in pts[:13]}) == 1
         assert env['current']['speed_mps'] <= 0.5 and env['waves']['significant_height_m'] <= 2.5
+        route = [math.dist((a['north_m'], a['east_m']), (b['north_m'], b['east_m'])) for a, b in zip(pts, pts[1:])]
+        assert sum(route) >= (mission['speed_mps'] + 0.5) * 1800.0
+        hops = [d for d in route if d > 2 * 150 * math.sin(math.pi / 12) + 0.5]        # longer than any chord
+        assert hops and all(199.8 <= d <= 500.2 for d in hops)
 
         mission, _ = suite.LOCKED_FAMILIES['locked5_sprint'](np.random.default_rng([seed, 7]), 1800.0)
         speeds = [p['speed_mps'] for p in mission['schedule'] if 'speed_mps' in p]
@@ -205,16 +210,24 @@ def test_the_locked_families_fly_their_shapes():
 
 
 def test_every_fin_and_direction_flies_several_families():
-    """A size's runs come in rounds of the 8 fins and directions; the families are shifted each
-    round, so no fin and direction flies one family only."""
+    """A size's runs come in rounds of the 8 fins and directions; round by round a fin and
+    direction goes through the families (8 in the development set, 3 locked): no family twice
+    before every other, none left out of a size with as many rounds as families."""
+    from collections import Counter
+
     from rudder_fd.evaluation import suite
 
-    for set_name in ('dev', 'locked'):
-        seen: dict[str, set[str]] = {}
+    for set_name, families in (('dev', suite.DEV_FAMILIES), ('locked', suite.LOCKED_FAMILIES)):
+        flown: dict[tuple[float, str], list[str]] = {}
         for run in suite.fault_runs(set_name, suite.FULL_PLANS[set_name]):
-            if run.kind == 'deflection' and run.degrees == 15.0:
-                seen.setdefault(run.label.rsplit('_', 1)[0], set()).add(run.family)
-        assert len(seen) == 8 and all(len(f) == len(set(f)) and len(f) >= 3 for f in seen.values())
+            if run.kind == 'deflection':
+                flown.setdefault((run.degrees, run.label.rsplit('_', 1)[0]), []).append(run.family)
+        assert len(flown) == 8 * len(suite.FULL_PLANS[set_name].deflection)
+        for (degrees, pair), f in flown.items():
+            counts = Counter(f)
+            assert max(counts.values()) - (min(counts.values()) if len(counts) == len(families) else 0) <= 1, \
+                (set_name, degrees, pair, f)
+            assert len(counts) == min(len(f), len(families))
 
 
 def test_a_new_family_changes_no_training_key(monkeypatch):

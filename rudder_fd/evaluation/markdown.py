@@ -30,7 +30,8 @@ def markdown(r: dict[str, Any]) -> str:
     sets = r['sets']
     lines = [f'# rudder_fd evaluation ({r["suite"]} suite)', '',
              f'Produced by `rudder-fd evaluate{" --quick" if r["suite"] == "quick" else ""} --set '
-             f'{" --set ".join(sets)}`; simulator code {r["sim_code"]}, chain code {r["chain_code"]}. Every number '
+             f'{" --set ".join(sets)}`; simulator code {r["sim_code"]}, chain code {r["chain_code"]}'
+             + (f', suite code {r["suite_code"]}' if 'suite_code' in r else '') + '. Every number '
              'below is what that run wrote into evaluation.json.', '',
              '## How it is counted', '',
              f'- Three disjoint sets. **Training**: the scenario library\'s healthy missions '
@@ -119,8 +120,9 @@ def markdown(r: dict[str, Any]) -> str:
     history = r.get('locked_history') or []
     if history:
         lines += ['## Locked runs', '', 'Each run of the locked test set, dated (it is run to report, never to tune):', '']
-        lines += [f'- {h["date"]}: chain code {h["chain_code"]}, simulator code {h["sim_code"]}, variants '
-                  f'{", ".join(h["configs"])}'
+        lines += [f'- {h["date"]}: chain code {h["chain_code"]}, simulator code {h["sim_code"]}'
+                  + (f', suite code {h["suite_code"]}' if 'suite_code' in h else '')
+                  + f', variants {", ".join(h["configs"])}'
                   + (f'; locked set: seed {h["locked_seed"]}, families {", ".join(h["locked_families"])}'
                      if 'locked_seed' in h else '') for h in history]
         lines.append('')

@@ -5,8 +5,9 @@ Every result is cached under ``WORK/results`` with a key of the code version (a 
 simulator's and of the detection chain's sources), the run (family, seed, fault, duration),
 the scenario it flies, the vehicle variant and the model's hash: an interrupted evaluation
 resumes where it stopped, and a change of the code, a mission or the model recomputes exactly
-what it affects (a family added to ``suite.py`` runs its own missions, and retrains nothing). Fault and healthy
-bags are deleted once analyzed (``keep_bags`` keeps them); the training bags are kept.
+what it affects (a family added to ``suite.py`` re-runs the set it joins, and retrains nothing).
+Fault and healthy bags are deleted once analyzed (``keep_bags`` keeps them); the training bags
+are kept. The results name the code that made them: simulator, chain and the suite's missions.
 """
 from __future__ import annotations
 
@@ -44,6 +45,9 @@ TRAIN_SOURCES = ('chain/synchronizer.py', 'chain/denoise.py', 'chain/features.py
                  '../msg_adapters')
 """What a trained model depends on (a change of isolation or diagnosis logic does not retrain);
 with :func:`_training_defaults`, the monitor settings training reads."""
+SUITE_SOURCES = ('evaluation/suite.py',)
+"""The missions of the sets (named in the results and the locked history, in no cache key: the
+keys hold the scenarios themselves)."""
 
 
 def _training_defaults() -> dict[str, Any]:
@@ -348,6 +352,7 @@ def evaluate(options: Options, work: Path, out: Path, log: Callable[[str], None]
         model_sha.setdefault(t['config'], {})[t['method']] = meta['pt_sha256']
     results: dict[str, Any] = {'suite': 'quick' if options.quick else 'full', 'epochs': epochs,
                                'window_s': WINDOW_S, 'sim_code': sim_hash, 'chain_code': chain_hash,
+                               'suite_code': source_hash(SUITE_SOURCES),
                                'training': [{**t, 'path': _relative(t['path'], work)} for t in trained],
                                'sets': {}}
     for set_name in options.sets:
@@ -384,7 +389,8 @@ def _locked_history(path: Path, results: dict[str, Any], options: Options) -> li
         history = []
     if 'locked' in results['sets'] and not options.quick:
         history.append({'date': results['sets']['locked']['run_date'], 'chain_code': results['chain_code'],
-                        'sim_code': results['sim_code'], 'configs': list(options.configs),
+                        'sim_code': results['sim_code'], 'suite_code': results['suite_code'],
+                        'configs': list(options.configs),
                         'locked_seed': LOCKED_SEED, 'locked_families': list(LOCKED_FAMILIES)})
     return history
 

@@ -260,23 +260,32 @@ def _dev_terrain(rng, duration):
 
 def _locked_orbit(rng, duration):
     """Station orbits: 1-2 laps round a point at a radius of 50-150 m (12 waypoints a lap, either
-    way round), each at its own depth (4-50 m), joined by transits of 200-500 m."""
+    way round), each at its own depth (4-50 m), joined by straight transits of 200-500 m; route
+    enough for the whole run at full speed in the strongest current (0.5 m/s), so the vehicle
+    never runs out of waypoints."""
     speed = round(float(rng.uniform(1.5, 2.5)), 2)
-    centre = np.zeros(2)
-    points, travelled = [], 0.0
-    while travelled < speed * duration * 1.3:
+    points: list[dict[str, float]] = []
+    travelled = 0.0
+    while True:
         radius, way = float(rng.uniform(50, 150)), float(rng.choice((-1, 1)))
         depth = round(float(rng.uniform(4, 50)), 1)
         start = float(rng.uniform(0, 2 * math.pi))
         laps = int(rng.integers(1, 3))
+        if points:              # a transit from the last orbit's end to this one's first waypoint
+            leg, bearing = float(rng.uniform(200, 500)), float(rng.uniform(0, 2 * math.pi))
+            entry = np.array([points[-1]['north_m'], points[-1]['east_m']]) + leg * np.array(
+                [math.cos(bearing), math.sin(bearing)])
+            travelled += leg
+        else:
+            entry = radius * np.array([math.cos(start), math.sin(start)])
+        centre = entry - radius * np.array([math.cos(start), math.sin(start)])
         for k in range(12 * laps + 1):
             a = start + way * 2 * math.pi * k / 12
             points.append({'north_m': round(float(centre[0] + radius * math.cos(a)), 1),
                            'east_m': round(float(centre[1] + radius * math.sin(a)), 1), 'depth_m': depth})
-        travelled += 2 * math.pi * radius * laps
-        leg, bearing = float(rng.uniform(200, 500)), float(rng.uniform(0, 2 * math.pi))
-        centre = centre + (leg + radius) * np.array([math.cos(bearing), math.sin(bearing)])
-        travelled += leg
+        travelled += 2 * radius * math.sin(math.pi / 12) * 12 * laps        # the chords flown
+        if travelled >= (speed + 0.5) * duration * 1.1:
+            break
     first = points[0]
     mission = {'kind': 'waypoints', 'speed_mps': speed, 'depth_m': first['depth_m'],
                'heading_deg': round(math.degrees(math.atan2(first['east_m'], first['north_m'])) % 360, 1),
@@ -286,7 +295,8 @@ def _locked_orbit(rng, duration):
 
 def _locked_sprint(rng, duration):
     """Speed work: every 30-90 s a new speed (1.5-2.5 m/s, seven times in ten), a course change of
-    5-60 deg (six in ten) and a depth step of 2-10 m within 4-50 m (half the time)."""
+    5-60 deg (six in ten) and a depth step of 2-10 m (half the time), held within 4-50 m (a step
+    against a limit is shorter)."""
     heading, depth = float(rng.uniform(0, 360)), float(rng.uniform(8, 45))
     points = [{'t_s': 0.0, 'depth_m': round(depth, 1), 'heading_deg': round(heading, 1),
                'speed_mps': round(float(rng.uniform(1.5, 2.5)), 2)}]
@@ -308,8 +318,9 @@ def _locked_sprint(rng, duration):
 
 
 def _locked_dive(rng, duration):
-    """Long climbs and dives: a new depth every 80-200 s at least 15 m from the last (4-50 m),
-    and, on their own clock, course changes of 20-150 deg either way every 25-80 s."""
+    """Long climbs and dives: a new depth every 80-200 s (the first after 30-80 s) at least 15 m
+    from the last (4-50 m), and, on their own clock, course changes of 20-150 deg either way every
+    25-80 s (the first after 20-60 s), one in five with a new speed (1.5-2.5 m/s)."""
     depth = float(rng.uniform(4, 50))
     points = [{'t_s': 0.0, 'depth_m': round(depth, 1), 'heading_deg': round(float(rng.uniform(0, 360)), 1),
                'speed_mps': round(float(rng.uniform(1.5, 2.5)), 2)}]
@@ -331,7 +342,7 @@ def _locked_dive(rng, duration):
         if rng.random() < 0.2:
             entry['speed_mps'] = round(float(rng.uniform(1.5, 2.5)), 2)
         t += float(rng.uniform(25, 80))
-    points += [{'t_s': t, **setpoints[t]} for t in sorted(setpoints)]
+    points += [{'t_s': at, **setpoints[at]} for at in sorted(setpoints)]
     return _schedule_mission(points), _environment(rng, (0.0, 0.5), (0.0, 2.5))
 
 
@@ -449,14 +460,17 @@ def fault_runs(set_name: str, plan: SetPlan, fins: tuple[str, ...] = FINS) -> li
     rng = np.random.default_rng([base, 1])
     runs: list[Run] = []
     seed = base + 1000
+    # one family after another, each round of the fins and directions shifted so that a fin and
+    # direction goes through every family round by round (with 8 families and no shift, each
+    # would fly one family only; with 3, no shift is needed)
+    round_ = [(fin, sign) for fin in fins for sign in (1, -1)]
+    shift = next(s for s in range(len(families)) if math.gcd(len(round_) + s, len(families)) == 1)
 
     def add(kind: str, fault: str, label: str, degrees: float | None = None) -> None:
         nonlocal seed
         seed += 1
         onset = round(float(rng.uniform(*ONSET_RANGE_S)), 1)
-        # one family after another, shifted by one each round: with as many families as a size has
-        # fins and directions (8), each fin and direction would otherwise fly one family only
-        family = families[(len(runs) + len(runs) // len(families)) % len(families)]
+        family = families[(len(runs) + shift * (len(runs) // len(round_))) % len(families)]
         runs.append(Run(label, family, seed, onset + AFTER_ONSET_S[kind], kind, fault.replace('@', f'@{onset:g}'),
                         degrees))
 

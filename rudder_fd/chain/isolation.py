@@ -334,6 +334,7 @@ class Isolator:
         self._speed: deque[float] = deque(maxlen=n)
         self._cmd: deque[np.ndarray] = deque(maxlen=max(n + 1, round(cfg.baseline_span_s * rate_hz)))
         self._roll_angle: deque[float] = deque(maxlen=self._cmd.maxlen)
+        self._z_roll: deque[float] = deque(maxlen=self._cmd.maxlen)    # normalized roll residual
         self._flow: deque[np.ndarray] = deque(maxlen=self._cmd.maxlen)
         self._roll_row = allocation.basis[0] / max(float(np.linalg.norm(allocation.basis[0])), 1e-12)
         self._gap = round(cfg.baseline_gap_s * rate_hz)
@@ -356,6 +357,7 @@ class Isolator:
         self._cmd.clear()
         self._flow.clear()
         self._roll_angle.clear()
+        self._z_roll.clear()
         self.release()
 
     def release(self) -> None:
@@ -368,6 +370,7 @@ class Isolator:
         self._base_attack: np.ndarray | None = None
         self._long_gap = False
         self._base_roll = (math.nan, math.nan, math.nan)
+        self._base_z_roll = 0.0     # mean normalized roll residual over the baseline window
         self._fresh = False       # a decision started over within one alarm: the change it dated is spent
 
     @property
@@ -385,6 +388,7 @@ class Isolator:
         """One warm tick: normalized residuals (4,), roll residual (rad), speed (m/s), commands (4,) (rad),
         measured roll angle (rad), inflow angle at each fin (4,) (rad; None: 0)."""
         self._z.append(z)
+        self._z_roll.append(float(z[I_ROLL]))
         self._roll.append(roll_residual)
         self._speed.append(speed)
         self._cmd.append(commands)
@@ -469,6 +473,8 @@ class Isolator:
         if self._since_saturated < self._settle or not self._steady():
             self._gated += 1      # a manoeuvre's tick does not count against the decision's time
             return None           # a manoeuvre: the evidence must outlast it
+        if self._base is not None and not self._fresh and abs(self._base_z_roll) > cfg.significance:
+            return None           # the predictor was off before the change: no healthy reference
         zbar = np.mean(np.array(self._z), axis=0)
         rolls = np.array(self._roll)
         roll_significant = abs(zbar[I_ROLL]) > cfg.significance
@@ -539,6 +545,7 @@ class Isolator:
                 angles = rolls[end - self._base_n:end]
                 demand = window @ self._roll_row
                 self._base_roll = (float(np.mean(angles)), float(np.std(angles)), float(np.std(demand)))
+                self._base_z_roll = float(np.mean(np.array(self._z_roll)[end - self._base_n:end]))
                 base = np.mean(window, axis=0)
                 self._base_attack = base + np.mean(np.array(self._flow)[end - self._base_n:end], axis=0)
                 return base

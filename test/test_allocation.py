@@ -449,3 +449,38 @@ def test_a_depth_change_returning_along_an_elevators_pattern_is_not_named(fin, s
         named[share] = found and found.fin
     assert named[IsolationConfig().ramp_share] is None
     assert named[0.5] in ('port', 'starboard')       # what the guard keeps out
+
+
+@pytest.mark.parametrize('before', (0.0, -2.0, 2.0))
+def test_an_alarms_first_decision_needs_the_roll_residual_quiet_over_the_baseline(before):
+    """Roll free: the port fin's compensation pattern appears in the commands and the roll
+    residual alarms at 4 thresholds. Where the normalized roll residual averaged within its
+    threshold over the baseline window, the fin is named; where it stood 2 thresholds off
+    there (either side: the predictor already off, in a manoeuvre it never learnt), the trim
+    there is no healthy reference and the alarm's first decision names nothing (sailfish210,
+    development set, a healthy helix: the roll residual swung from -2.4 to +3.5 thresholds in
+    3 s and was named a starboard deflection)."""
+    from rudder_fd.chain.isolation import estimate_offset_deg
+
+    alloc = fit_allocation(_commands(np.linalg.pinv(moment_basis(D))), D, controls_roll=False)
+    config = IsolationConfig()
+    fin, sign = 'port', 1
+    iso = Isolator(VEHICLE, alloc, 10.0, config)
+    rng = np.random.default_rng(3)
+    base = np.radians([0.5, 0.5, 2.0, 2.0])
+    for _ in range(100):
+        iso.observe(np.array([0.0, before, 0.0, 0.0]), 0.0, 2.0, base + rng.normal(0, 0.002, 4), 0.0)
+    roll_res = sign * 1e-3 * 8.0 / estimate_offset_deg(1e-3, 2.0, fin, VEHICLE)
+    z = np.array([0.5, 4.0 * np.sign(roll_res), 0.0, 0.0])
+    answered = base + sign * np.radians(8.0) * alloc.compensation()[:, FINS.index(fin)]
+    for _ in range(20):                                      # the change, before the alarm
+        iso.observe(np.zeros(4), roll_res, 2.0, answered + rng.normal(0, 0.002, 4), roll_res)
+    found = [None]
+    for _ in range(round(config.window_s * 10.0) + 5):
+        iso.observe(z, roll_res, 2.0, answered + rng.normal(0, 0.002, 4), roll_res)
+        found.append(iso.isolate())
+    named = [f for f in found if f is not None]
+    if before == 0.0:
+        assert named and (named[0].fin, named[0].sign) == (fin, sign)
+    else:
+        assert not named

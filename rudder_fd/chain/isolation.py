@@ -217,7 +217,13 @@ class IsolationConfig:
         (a manoeuvre transient swings; a fault's residual stays)
     fade_ratio : the window's later half must keep at least this share of the earlier half's
         mean roll residual (a transient fades; a fault does not)
-    significance : a mean normalized residual beyond this is evidence (thresholds)
+    significance : a mean normalized residual beyond this is evidence (thresholds). An
+        alarm's first decision also needs the roll residual's mean over the baseline window
+        within it: beyond, the predictor was already off before the change (a manoeuvre it
+        never learnt), the trim there is no healthy reference, and the change the alarm saw
+        is the prediction's error swinging (development set, sailfish210, a healthy helix: a
+        roll residual from -2.4 to +3.5 thresholds in 3 s was named a starboard deflection).
+        Set to the same 1 threshold before measuring
     saturation_margin_deg : a fin command within this of the fin limit is saturated (deg)
     saturation_settle_s : no decision while a fin is saturated and this long after (s): the
         autopilot is out of its linear range (its allocation no longer predicts its
@@ -533,7 +539,9 @@ class Isolator:
         """Mean command of the latest quasi-steady window ending ``gap`` ticks or more ago, or None.
 
         Also keeps that window's roll angle (mean and spread) and roll-demand spread, the
-        reference of :meth:`_held_roll_sign`, and the fins' angles of attack (:attr:`attack_before`).
+        reference of :meth:`_held_roll_sign`, the fins' angles of attack (:attr:`attack_before`)
+        and the mean normalized roll residual (a first decision needs it within
+        ``significance``).
         """
         cmds = np.array(self._cmd)
         rolls = np.array(self._roll_angle)

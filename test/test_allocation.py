@@ -363,23 +363,34 @@ def test_an_open_decision_held_up_only_by_the_slow_alarm_starts_over_before_its_
     np.testing.assert_allclose(iso._base, before, atol=1e-12)
 
 
-def test_a_slow_alarm_without_history_that_far_back_decides_nothing():
-    """Roll free, a clear roll residual: the residual signs would name a fin when the alarm came
-    right after a restart; a slow alarm's fault began before the history, so nothing is named."""
+def test_an_alarm_without_a_trim_before_it_names_no_fin():
+    """Roll free, a clear roll residual and pitch / yaw residuals of a bottom fin's signs, right
+    after a restart: no command history holds a trim before the alarm, so nothing is named,
+    prompt or slow alarm (the residual signs of the axes the autopilot holds are no evidence of
+    which fin; sailfish210, development set: a standing roll bias named "port down" just after
+    a stale DVL's restart). The same residuals after a steady trim and a compensation along the
+    bottom fin's pattern name it."""
     from rudder_fd.chain.isolation import estimate_offset_deg
 
     alloc = fit_allocation(_commands(np.linalg.pinv(moment_basis(D))), D, controls_roll=False)
     z = np.array([0.5, 4.0, 0.0, 3.0])
     roll_res = 1e-3 * 8.0 / abs(estimate_offset_deg(1e-3, 2.0, 'bottom', VEHICLE))   # an 8 deg offset's
-    found = {}
+    during = np.radians([0.3, 0.3, 5.5, 5.5])
     for gap_s in (None, 20.0):
         iso = Isolator(VEHICLE, alloc, 10.0, IsolationConfig())
-        out = None
-        for _ in range(40):
-            iso.observe(z, roll_res, 2.0, np.radians([0.3, 0.3, 5.5, 5.5]), roll_res)
-            out = out or iso.isolate(gap_s)
-        found[gap_s] = out
-    assert found[None] is not None and found[20.0] is None
+        for _ in range(round(IsolationConfig().decide_within_s * 10.0)):    # one decision's time
+            iso.observe(z, roll_res, 2.0, during, roll_res)
+            assert iso.isolate(gap_s) is None
+    iso = Isolator(VEHICLE, alloc, 10.0, IsolationConfig())
+    trim = during - 8.0 / 15.0 * np.radians(15.0) * alloc.compensation()[:, FINS.index('bottom')] * np.sign(
+        estimate_offset_deg(roll_res, 2.0, 'bottom', VEHICLE))
+    for _ in range(100):
+        iso.observe(np.zeros(4), 0.0, 2.0, trim, 0.0)
+    out = None
+    for _ in range(40):
+        iso.observe(z, roll_res, 2.0, during, roll_res)
+        out = out or iso.isolate(None)
+    assert out is not None and out.fin == 'bottom'
 
 
 @pytest.mark.parametrize('fin', FINS)

@@ -474,50 +474,40 @@ class Isolator:
             self.release()        # nothing isolated from this alarm: start over with a fresh baseline
             self._fresh = True
             return None
-        if self._ticks < self._z.maxlen or (self._long_gap and self._base is None):
-            return None
+        if self._ticks < self._z.maxlen or self._base is None:
+            return None           # no trim before the alarm (too soon after a restart): no fin to name
         if self._since_saturated < self._settle or not self._steady():
             self._gated += 1      # a manoeuvre's tick does not count against the decision's time
             return None           # a manoeuvre: the evidence must outlast it
-        if self._base is not None and not self._fresh and abs(self._base_z_roll) > cfg.significance:
+        if not self._fresh and abs(self._base_z_roll) > cfg.significance:
             return None           # the predictor was off before the change: no healthy reference
         zbar = np.mean(np.array(self._z), axis=0)
         rolls = np.array(self._roll)
         roll_significant = abs(zbar[I_ROLL]) > cfg.significance
         if roll_significant and not self._persistent(rolls):
             return None
-        if self._base is not None and not roll_significant and not self.roll_held:
+        if not roll_significant and not self.roll_held:
             return None           # roll is free: its residual must show which pair side it is
-        if self._base is None:
-            # the alarm began too soon after a restart for a pre-fault baseline of the commands:
-            # the residual signs are all there is
-            iso = isolate({'roll': zbar[I_ROLL], 'pitch': zbar[I_PITCH], 'yaw': zbar[I_YAW_RATE]}, self.polarity,
-                          significance=cfg.significance)
-            if iso is None or iso.score < cfg.min_score:
+        if self.roll_held:
+            # the roll residual's sign says little where roll is held; angle and roll command
+            # do. Every single-fin offset rolls the vehicle: without that, it is no fin fault
+            roll_sign = self._held_roll_sign()
+            if roll_sign == 0:
                 return None
-            fin, sign = iso.fin, iso.sign
-            amplitude = self._amplitude(fin, sign)
         else:
-            if self.roll_held:
-                # the roll residual's sign says little where roll is held; angle and roll command
-                # do. Every single-fin offset rolls the vehicle: without that, it is no fin fault
-                roll_sign = self._held_roll_sign()
-                if roll_sign == 0:
-                    return None
-            else:
-                roll_sign = (1 if zbar[I_ROLL] > 0 else -1) if roll_significant else 0
-            best = None
-            for (cand, cand_sign), (k, _, _) in self.polarity.items():
-                if roll_sign and k != roll_sign:
-                    continue
-                amp = self._amplitude(cand, cand_sign)
-                if amp is None:
-                    continue
-                if best is None or amp > best[0]:
-                    best = (amp, cand, cand_sign)
-            if best is None or not self._plausible(best[1], best[0]) or not self._explains(best[1], best[2], best[0]):
-                return None       # the best-matching fin cannot have caused this change: a manoeuvre
-            amplitude, fin, sign = best
+            roll_sign = (1 if zbar[I_ROLL] > 0 else -1) if roll_significant else 0
+        best = None
+        for (cand, cand_sign), (k, _, _) in self.polarity.items():
+            if roll_sign and k != roll_sign:
+                continue
+            amp = self._amplitude(cand, cand_sign)
+            if amp is None:
+                continue
+            if best is None or amp > best[0]:
+                best = (amp, cand, cand_sign)
+        if best is None or not self._plausible(best[1], best[0]) or not self._explains(best[1], best[2], best[0]):
+            return None           # the best-matching fin cannot have caused this change: a manoeuvre
+        amplitude, fin, sign = best
         offset = self._offset(fin, sign, amplitude)
         if offset is not None and abs(offset) < cfg.min_offset_deg:
             return None

@@ -495,3 +495,49 @@ def test_an_alarms_first_decision_needs_the_roll_residual_quiet_over_the_baselin
         assert named and (named[0].fin, named[0].sign) == (fin, sign)
     else:
         assert not named
+
+
+def test_a_roll_residual_with_no_command_change_behind_it_names_no_fin():
+    """Roll free, a clear, steady roll residual (an 8 deg offset's) and commands that stay at the
+    trim: no compensation names no fin, neither on the baseline before the alarm nor on the
+    fresh one a decision started over inside the alarm takes (the roll sign alone would pick a
+    side by the noise: sailfish210, development set, a healthy helix named "starboard up").
+    The same residual with the autopilot's answer (the bottom fin's compensation) names it."""
+    from rudder_fd.chain.isolation import estimate_offset_deg
+
+    alloc = fit_allocation(_commands(np.linalg.pinv(moment_basis(D))), D, controls_roll=False)
+    roll_res = 1e-3 * 8.0 / abs(estimate_offset_deg(1e-3, 2.0, 'bottom', VEHICLE))
+    sign = 1 if estimate_offset_deg(roll_res, 2.0, 'bottom', VEHICLE) > 0 else -1
+    trim = np.radians([0.5, 0.5, 2.0, 2.0])
+    answer = trim + sign * np.radians(8.0) * alloc.compensation()[:, FINS.index('bottom')]
+    rng = np.random.default_rng(3)
+    found = {}
+    for name, during in (('none', trim), ('answered', answer)):
+        iso = Isolator(VEHICLE, alloc, 10.0, IsolationConfig())
+        for _ in range(100):
+            iso.observe(np.zeros(4), 0.0, 2.0, trim + rng.normal(0, 0.002, 4), 0.0)
+        out = []
+        for _ in range(250):                              # two decisions' time and more
+            iso.observe(np.array([0.0, 4.0, 0.0, 0.0]), roll_res, 2.0, during + rng.normal(0, 0.002, 4), roll_res)
+            out.append(iso.isolate(None))
+        found[name] = [c for c in out if c is not None]
+    assert found['none'] == []
+    assert found['answered'] and {(c.fin, c.sign) for c in found['answered']} == {('bottom', sign)}
+
+
+def test_a_silent_input_keeps_the_command_history_but_no_window_spans_the_silence():
+    """Roll held: a trim, an input falls silent (suspend) while an offset strikes, and the
+    alarm comes after the warm-up: the decision compares with the trim before the silence, not
+    with a window across it, and the decision window holds only ticks after it."""
+    iso, before, during = _roll_held_isolator_after_a_change(0.0)
+    iso.suspend()
+    assert len(iso._z) == 0                              # the decision window starts afresh
+    for _ in range(30):                                  # the new series: 3 s at the fault's commands
+        iso.observe(np.zeros(4), 0.0, 2.0, during, 0.0)
+    iso.isolate(None)                                    # the alarm's first tick takes the baseline
+    np.testing.assert_allclose(iso._base, before, atol=1e-12)    # not a mean across the silence
+    iso.reset()                                          # a restart of time forgets the history
+    for _ in range(30):
+        iso.observe(np.zeros(4), 0.0, 2.0, during, 0.0)
+        assert iso.isolate(None) is None
+    assert iso._base is None

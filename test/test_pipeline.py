@@ -154,6 +154,27 @@ def test_silent_input_goes_stale_then_recovers(trained):
     assert mon.events == []
 
 
+def test_a_dvl_dropout_across_a_fault_onset_keeps_the_trim_before_it(trained):
+    """The DVL silent from 4 s before a 15 deg offset until 3 s after (STALE from 1 s after the
+    onset): the residual stages restart when it is back, the isolator's command history does
+    not, so the fault is named on the trim before it (sailfish210_roll, development set: three
+    deflections lost when a dropout's restart had emptied that history)."""
+    from rudder_fd.bag.reader import open_bag
+    from rudder_fd.bag.samples import BagSamples
+
+    mon = _monitor(trained)
+    statuses = set()
+    with open_bag(trained / 'fault') as bag:
+        for s in BagSamples(bag):
+            if isinstance(s, DvlSample) and 96.0 < s.t < 103.0:
+                continue
+            statuses.add(mon.step(s).status.value)
+    assert 'STALE' in statuses
+    first = mon.events[0]
+    assert (first.type.value, first.fin, first.direction.value) == ('deflection', 'starboard', 'down')
+    assert 103.0 < first.t_detect_s < 112.0
+
+
 def test_clock_jump_backwards_resets_instead_of_faulting(trained):
     mon = _monitor(trained)
     samples = _healthy_samples(60.0)

@@ -211,8 +211,12 @@ class IsolationConfig:
         development set only
     decide_within_s : a decision not reached this long after the alarm began starts over with
         a fresh baseline (an alarm that lasts while nothing isolates is not the fault's) (s)
-    min_score : smallest sign-pattern score :func:`isolate` may decide with (thresholds)
-    min_offset_deg : a smaller implied offset is within the model's error (deg)
+    min_offset_deg : a smaller implied offset is within the model's error, and a smaller
+        compensation (the command change along the named fin's pattern) is no evidence of which
+        fin it is: the autopilot answers an offset with a change of about its size (development
+        set, correct first decisions: 2.8-7.4 deg for 5 deg offsets on the Sailfish-210, 9-10
+        for 10 deg), while a roll residual with no change behind it (a predictor's standing roll
+        error, a decision started over inside its alarm) would be named by the noise (deg)
     persistence_share : share of the window's roll residuals with the mean's sign for a step
         (a manoeuvre transient swings; a fault's residual stays)
     fade_ratio : the window's later half must keep at least this share of the earlier half's
@@ -251,7 +255,6 @@ class IsolationConfig:
     dated_window_s: float = 1.0
     dated_margin_s: float = 0.5
     decide_within_s: float = 10.0
-    min_score: float = 1.0
     min_offset_deg: float = 3.0
     persistence_share: float = 0.9
     fade_ratio: float = 0.5
@@ -264,7 +267,7 @@ class IsolationConfig:
     def __post_init__(self) -> None:
         for name in ('window_s', 'baseline_span_s', 'baseline_window_s', 'baseline_gap_s', 'dated_window_s',
                      'decide_within_s',
-                     'min_score', 'significance',
+                     'significance',
                      'saturation_margin_deg', 'saturation_settle_s', 'steady_deg'):
             if not getattr(self, name) > 0:
                 raise ValueError(f'IsolationConfig.{name} must be > 0, got {getattr(self, name)}')
@@ -342,6 +345,8 @@ class Isolator:
         self._roll_angle: deque[float] = deque(maxlen=self._cmd.maxlen)
         self._z_roll: deque[float] = deque(maxlen=self._cmd.maxlen)    # normalized roll residual
         self._flow: deque[np.ndarray] = deque(maxlen=self._cmd.maxlen)
+        self._segment: deque[int] = deque(maxlen=self._cmd.maxlen)   # series number of each tick (suspend)
+        self._series = 0
         self._roll_row = allocation.basis[0] / max(float(np.linalg.norm(allocation.basis[0])), 1e-12)
         self._gap = round(cfg.baseline_gap_s * rate_hz)
         self._rate_hz = float(rate_hz)
@@ -364,7 +369,18 @@ class Isolator:
         self._flow.clear()
         self._roll_angle.clear()
         self._z_roll.clear()
+        self._segment.clear()
         self.release()
+
+    def suspend(self) -> None:
+        """An input fell silent: the decision in progress ends, the histories stay (the trim
+        before a fault is still that trim after a DVL dropout). Windows never span the silence:
+        ticks observed after it start a new series."""
+        self.release()
+        self._z.clear()
+        self._roll.clear()
+        self._speed.clear()
+        self._series += 1
 
     def release(self) -> None:
         """The alarm dropped: the next alarm starts a new decision."""
@@ -400,6 +416,7 @@ class Isolator:
         self._cmd.append(commands)
         self._roll_angle.append(roll)
         self._flow.append(np.zeros(len(FINS)) if flow is None else flow)
+        self._segment.append(self._series)
         if float(np.max(np.abs(commands))) >= self._saturated_rad:
             self._since_saturated = 0
         else:
@@ -508,6 +525,10 @@ class Isolator:
         if best is None or not self._plausible(best[1], best[0]) or not self._explains(best[1], best[2], best[0]):
             return None           # the best-matching fin cannot have caused this change: a manoeuvre
         amplitude, fin, sign = best
+        if math.degrees(amplitude) < cfg.min_offset_deg:
+            # the autopilot answers an offset with a command change of about its size; a smaller
+            # one is no evidence of which fin (the roll sign alone would pick a side by noise)
+            return None
         offset = self._offset(fin, sign, amplitude)
         if offset is not None and abs(offset) < cfg.min_offset_deg:
             return None
@@ -535,11 +556,12 @@ class Isolator:
         """
         cmds = np.array(self._cmd)
         rolls = np.array(self._roll_angle)
+        segment = np.array(self._segment)
         end = len(cmds) - gap
         limit = 2.0 * self._steady_rad
         while end - self._base_n >= 0:
             window = cmds[end - self._base_n:end]
-            if np.all(np.ptp(window, axis=0) <= limit):
+            if segment[end - self._base_n] == segment[end - 1] and np.all(np.ptp(window, axis=0) <= limit):
                 angles = rolls[end - self._base_n:end]
                 demand = window @ self._roll_row
                 self._base_roll = (float(np.mean(angles)), float(np.std(angles)), float(np.std(demand)))
@@ -558,7 +580,8 @@ class Isolator:
         if end - self._dated_n < 0:
             return
         window = np.array(list(self._cmd)[end - self._dated_n:end])
-        if not np.all(np.ptp(window, axis=0) <= self._steady_rad):
+        if self._segment[end - self._dated_n] != self._segment[end - 1] or not np.all(
+                np.ptp(window, axis=0) <= self._steady_rad):
             return
         self._base = np.mean(window, axis=0)
         flow = np.array(list(self._flow)[end - self._dated_n:end])

@@ -389,6 +389,16 @@ class Monitor:
         if self._unloaded_open is not None:
             self._unloaded_open.reset()
 
+    def _suspend(self) -> None:
+        """An input went stale: the residual stages restart (their windows need unbroken series),
+        the evidence about the fins stays: the isolator's command history (a fault's trim before
+        it), an open verdict's type evidence, the current rules. A DVL dropout of a few seconds
+        (several an hour in the simulator's sensor model) must not erase a fault's evidence."""
+        self.front.reset()
+        self.engine.reset()
+        self.alarm.reset()
+        self.isolator.suspend()
+
     def step(self, sample: Sample) -> Diagnosis:
         """Take one sample; run every monitor tick it completes; return the current diagnosis.
 
@@ -420,7 +430,7 @@ class Monitor:
                 self._stuck = None      # with the current rules' findings it belongs to
         if frame.stale:
             if self.diagnosis.status is not Status.STALE:
-                self.reset()
+                self._suspend()
             fault = self.latch.update(frame.t, None, judged=False)
             self._no_verdict(self._publish(frame.t, Status.STALE, fault, frame.stale, None))
             return

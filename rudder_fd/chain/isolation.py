@@ -18,8 +18,9 @@ Where the evidence lies depends on what the autopilot holds:
   that axis. The fitted allocation (:mod:`rudder_fd.chain.allocation`) says which change
   answers an offset on each fin; the observed change of the commands since before the alarm
   is compared with it. The sign with which a held axis shows in the predictor's residuals
-  depends on what the model learned from closed-loop data, so those signs decide only when
-  nothing better is at hand (:func:`isolate`).
+  depends on what the model learned from closed-loop data, so those signs decide nothing in
+  :class:`Isolator` (:func:`isolate` is the paper's sign-table rule, kept for comparison): an
+  alarm with no trim before it to compare the commands with names no fin.
 
 :class:`Isolator` runs this per tick once a deflection alarm is up; its constants are the
 named fields of :class:`IsolationConfig`.
@@ -448,8 +449,9 @@ class Isolator:
         A decision then ends its baseline that long back instead of ``baseline_gap_s``; one
         still open that a prompt alarm started on the short gap starts over so (the prompt
         alarm has dropped: its baseline may lie inside the fault). Where the command history
-        does not reach that far back, nothing is decided: the residual signs alone do not say
-        which fin where roll is held.
+        holds no quiet-enough trim that far back (or, for a prompt alarm, ``baseline_gap_s``
+        back: too soon after a restart of time), nothing is decided: the residual signs alone do
+        not say which fin. A stale input does not empty the history (:meth:`suspend`).
 
         ``change_s``: where a prompt alarm is up, how long ago it dates the change it saw begin
         (:meth:`~rudder_fd.chain.monitor.DeflectionAlarm.change_s`); the baseline then ends

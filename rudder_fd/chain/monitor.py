@@ -379,7 +379,7 @@ class Monitor:
         return tuple(off)
 
     def reset(self) -> None:
-        """Clear every window (a bag looped, an input came back after being stale)."""
+        """Clear every window (a restart of time: a bag looped, a gap past ``max_gap_s``)."""
         self.front.reset()
         self.engine.reset()
         self.alarm.reset()

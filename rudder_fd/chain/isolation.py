@@ -19,7 +19,7 @@ Where the evidence lies depends on what the autopilot holds:
   answers an offset on each fin; the observed change of the commands since before the alarm
   is compared with it. The sign with which a held axis shows in the predictor's residuals
   depends on what the model learned from closed-loop data, so those signs decide nothing in
-  :class:`Isolator` (:func:`isolate` is the paper's sign-table rule, kept for comparison): an
+  :class:`Isolator` (:func:`isolate`, the paper's sign-table rule, is not used by it): an
   alarm with no trim before it to compare the commands with names no fin.
 
 :class:`Isolator` runs this per tick once a deflection alarm is up; its constants are the
@@ -215,7 +215,7 @@ class IsolationConfig:
     min_offset_deg : a smaller implied offset is within the model's error, and a smaller
         compensation (the command change along the named fin's pattern) is no evidence of which
         fin it is: the autopilot answers an offset with a change of about its size (development
-        set, correct first decisions: 2.8-7.4 deg for 5 deg offsets on the Sailfish-210, 9-10
+        set, correct first decisions: 2.8-7.4 deg for 5 deg offsets on the Sailfish-210, 5.3-10.0
         for 10 deg), while a roll residual with no change behind it (a predictor's standing roll
         error, a decision started over inside its alarm) would be named by the noise (deg)
     persistence_share : share of the window's roll residuals with the mean's sign for a step
@@ -302,7 +302,7 @@ class Candidate:
         return direction_of(self.fin, self.sign)
 
 
-I_PITCH, I_ROLL, I_YAW_RATE = 0, 1, 3   # residual channels (rudder_fd.chain.threshold.CHANNELS)
+I_ROLL = 1   # the roll residual channel (rudder_fd.chain.threshold.CHANNELS)
 
 COMPENSATION_EXCESS: Final[tuple[float, float]] = (1.5, 2.0)
 """(share, deg): the command change attributed to a stuck offset is at most ``share * |offset|
@@ -363,15 +363,12 @@ class Isolator:
     def reset(self) -> None:
         """Forget every window (a series restart)."""
         self._since_saturated = self._settle
-        self._z.clear()
-        self._roll.clear()
-        self._speed.clear()
         self._cmd.clear()
         self._flow.clear()
         self._roll_angle.clear()
         self._z_roll.clear()
         self._segment.clear()
-        self.release()
+        self.suspend()
 
     def suspend(self) -> None:
         """An input fell silent: the decision in progress ends, the histories stay (the trim

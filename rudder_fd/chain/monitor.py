@@ -380,9 +380,7 @@ class Monitor:
 
     def reset(self) -> None:
         """Clear every window (a restart of time: a bag looped, a gap past ``max_gap_s``)."""
-        self.front.reset()
-        self.engine.reset()
-        self.alarm.reset()
+        self._suspend()
         self.isolator.reset()
         self.resolver.reset()
         self._reset_blade_evidence()

@@ -541,3 +541,40 @@ def test_a_silent_input_keeps_the_command_history_but_no_window_spans_the_silenc
         iso.observe(np.zeros(4), 0.0, 2.0, during, 0.0)
         assert iso.isolate(None) is None
     assert iso._base is None
+
+
+@pytest.mark.parametrize('yaw', ('none', 'before', 'after'))
+@pytest.mark.parametrize('depth_change_deg', (0.0, 4.0))
+def test_a_yaw_rate_alarm_after_the_trim_keeps_the_fins_that_make_no_yaw_moment_out(yaw, depth_change_deg):
+    """Roll free: the top fin sticks 6 deg and the autopilot answers on the rudders, while a depth
+    change moves both elevators ``depth_change_deg``. Their change outweighs the answer: without
+    a yaw-rate alarm an elevator is named (the wrong pair, remus100's development deflections),
+    as it is where the yaw rate alarmed only before the trim the decision compares with. Once
+    the yaw rate alarmed after it, an elevator (no yaw moment) is no candidate: nothing is
+    named while the elevators' change outweighs, and the top fin is named without it."""
+    from rudder_fd.chain.isolation import estimate_offset_deg
+
+    alloc = fit_allocation(_commands(np.linalg.pinv(moment_basis(D))), D, controls_roll=False)
+    fin, sign = 'top', 1
+    roll_res = sign * 1e-3 * 6.0 / estimate_offset_deg(1e-3, 2.0, fin, VEHICLE)
+    trim = np.radians([0.5, 0.5, 2.0, 2.0])
+    rng = np.random.default_rng(3)
+    iso = Isolator(VEHICLE, alloc, 10.0, IsolationConfig())
+    for k in range(100):
+        iso.observe(np.zeros(4), 0.0, 2.0, trim + rng.normal(0, 0.002, 4), 0.0,
+                    yaw_alarm=yaw == 'before' and 60 <= k < 70)
+    cmd = (trim + sign * np.radians(6.0) * alloc.compensation()[:, FINS.index(fin)]
+           + np.radians([0.0, 0.0, depth_change_deg, depth_change_deg]))
+    z = np.array([0.5, 4.0 * np.sign(roll_res), 0.0, 3.0 if yaw == 'after' else 0.0])
+    named = []
+    for k in range(30):
+        iso.observe(z, roll_res, 2.0, cmd + rng.normal(0, 0.002, 4), roll_res, yaw_alarm=yaw == 'after' and k >= 5)
+        found = iso.isolate(None)
+        if found is not None:
+            named.append((found.fin, found.sign))
+    if depth_change_deg == 0.0:
+        assert named and set(named) == {(fin, sign)}
+    elif yaw == 'after':
+        assert named == []
+    else:
+        assert named and named[0][0] in ('port', 'starboard')

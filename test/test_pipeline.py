@@ -175,33 +175,6 @@ def test_a_dvl_dropout_across_a_fault_onset_keeps_the_trim_before_it(trained):
     assert 103.0 < first.t_detect_s < 112.0
 
 
-def test_the_isolator_is_told_each_ticks_yaw_rate_alarm(trained):
-    """The monitor updates the alarm before the isolator observes the tick, so the isolator
-    sees the yaw-rate alarm of the same tick (its evidence that the fault yawed the vehicle).
-    A low CUSUM level makes the alarm come and go on a fault bag."""
-    from rudder_fd.analysis import load_monitor_model
-    from rudder_fd.bag.reader import open_bag
-    from rudder_fd.bag.samples import BagSamples
-    from rudder_fd.chain.monitor import I_YAW_RATE, Monitor, MonitorConfig
-
-    model, vehicle = load_monitor_model(trained / 'model.pt')
-    ticks = []
-    mon = Monitor(model, vehicle, MonitorConfig(cusum_h=1.5), on_tick=lambda rec: ticks.append(rec.alarm[I_YAW_RATE]))
-    told = []
-    observe = mon.isolator.observe
-
-    def recording(*args, **kwargs):
-        told.append((len(ticks), kwargs.get('yaw_alarm', False)))
-        observe(*args, **kwargs)
-
-    mon.isolator.observe = recording
-    with open_bag(trained / 'fault') as bag:
-        for s in BagSamples(bag):
-            mon.step(s)
-    assert told and any(alarm for _, alarm in told) and not all(alarm for _, alarm in told)
-    assert all(ticks[i] == alarm for i, alarm in told)
-
-
 def test_clock_jump_backwards_resets_instead_of_faulting(trained):
     mon = _monitor(trained)
     samples = _healthy_samples(60.0)

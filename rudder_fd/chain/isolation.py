@@ -27,7 +27,6 @@ named fields of :class:`IsolationConfig`.
 """
 from __future__ import annotations
 
-import itertools
 import math
 from collections import deque
 from collections.abc import Mapping
@@ -248,14 +247,6 @@ class IsolationConfig:
         whole development set was run. A decision in such a window also needs an offset no
         lost blade could show (:meth:`~rudder_fd.chain.resolution.TypeResolver.beyond_lost_blade`,
         the monitor's check): a zigzag's yaw command lies along a rudder's pattern too
-    yaw_names_yaw_fins : once the yaw-rate channel has alarmed after the baseline window, a fin
-        whose offset makes no yaw moment (:func:`polarity_table`: N = 0, the horizontal fins of a
-        cross layout) is no candidate: the fault moved the vehicle in yaw. An X layout, where
-        every fin yaws, excludes none. Measured on the development set before it was made the
-        default: over all deflections of the four variants the yaw-rate alarm came on none of
-        the 112 faults of a horizontal fin, and on 52 of the 56 of a vertical fin of remus100,
-        whose nine wrong fins at 5 and 10 deg were all on the wrong pair: a depth or course
-        change under way outweighed the compensation in the command change
     """
 
     window_s: float = 1.5
@@ -273,7 +264,6 @@ class IsolationConfig:
     saturation_settle_s: float = 3.0
     steady_deg: float = 4.0
     ramp_share: float = 0.8
-    yaw_names_yaw_fins: bool = True
 
     def __post_init__(self) -> None:
         for name in ('window_s', 'baseline_span_s', 'baseline_window_s', 'baseline_gap_s', 'dated_window_s',
@@ -357,9 +347,7 @@ class Isolator:
         self._z_roll: deque[float] = deque(maxlen=self._cmd.maxlen)    # normalized roll residual
         self._flow: deque[np.ndarray] = deque(maxlen=self._cmd.maxlen)
         self._segment: deque[int] = deque(maxlen=self._cmd.maxlen)   # series number of each tick (suspend)
-        self._yaw_alarm: deque[bool] = deque(maxlen=self._cmd.maxlen)  # the yaw-rate channel alarmed
         self._series = 0
-        self._observed = 0                  # ticks observed since the last reset
         self._roll_row = allocation.basis[0] / max(float(np.linalg.norm(allocation.basis[0])), 1e-12)
         self._gap = round(cfg.baseline_gap_s * rate_hz)
         self._rate_hz = float(rate_hz)
@@ -380,8 +368,6 @@ class Isolator:
         self._roll_angle.clear()
         self._z_roll.clear()
         self._segment.clear()
-        self._yaw_alarm.clear()
-        self._observed = 0
         self.suspend()
 
     def suspend(self) -> None:
@@ -405,7 +391,6 @@ class Isolator:
         self._long_gap = False
         self._base_roll = (math.nan, math.nan, math.nan)
         self._base_z_roll = 0.0     # mean normalized roll residual over the baseline window
-        self._base_end = 0          # the tick count (``_observed``) where the baseline window ends
         self._fresh = False       # a decision started over within one alarm: the change it dated is spent
 
     @property
@@ -419,12 +404,9 @@ class Isolator:
         return self._base_attack.copy()
 
     def observe(self, z: np.ndarray, roll_residual: float, speed: float, commands: np.ndarray,
-                roll: float = math.nan, flow: np.ndarray | None = None, yaw_alarm: bool = False) -> None:
+                roll: float = math.nan, flow: np.ndarray | None = None) -> None:
         """One warm tick: normalized residuals (4,), roll residual (rad), speed (m/s), commands (4,) (rad),
-        measured roll angle (rad), inflow angle at each fin (4,) (rad; None: 0), whether the
-        yaw-rate channel alarms on this tick (see ``IsolationConfig.yaw_names_yaw_fins``)."""
-        self._observed += 1
-        self._yaw_alarm.append(bool(yaw_alarm))
+        measured roll angle (rad), inflow angle at each fin (4,) (rad; None: 0)."""
         self._z.append(z)
         self._z_roll.append(float(z[I_ROLL]))
         self._roll.append(roll_residual)
@@ -530,13 +512,10 @@ class Isolator:
                 return None
         else:
             roll_sign = (1 if zbar[I_ROLL] > 0 else -1) if roll_significant else 0
-        yawed = cfg.yaw_names_yaw_fins and self._yaw_alarmed_since_baseline()
         best = None
-        for (cand, cand_sign), (k, _, n) in self.polarity.items():
+        for (cand, cand_sign), (k, _, _) in self.polarity.items():
             if roll_sign and k != roll_sign:
                 continue
-            if yawed and n == 0:
-                continue          # the yaw rate answered the fault: a fin with no yaw moment did not cause it
             amp = self._amplitude(cand, cand_sign)
             if amp is None:
                 continue
@@ -586,7 +565,6 @@ class Isolator:
                 demand = window @ self._roll_row
                 self._base_roll = (float(np.mean(angles)), float(np.std(angles)), float(np.std(demand)))
                 self._base_z_roll = float(np.mean(np.array(self._z_roll)[end - self._base_n:end]))
-                self._base_end = self._observed - (len(cmds) - end)
                 base = np.mean(window, axis=0)
                 self._base_attack = base + np.mean(np.array(self._flow)[end - self._base_n:end], axis=0)
                 return base
@@ -605,14 +583,8 @@ class Isolator:
                 np.ptp(window, axis=0) <= self._steady_rad):
             return
         self._base = np.mean(window, axis=0)
-        self._base_end = self._observed - (len(self._cmd) - end)
         flow = np.array(list(self._flow)[end - self._dated_n:end])
         self._base_attack = self._base + np.mean(flow, axis=0)
-
-    def _yaw_alarmed_since_baseline(self) -> bool:
-        """The yaw-rate channel alarmed on some tick after the baseline window's end."""
-        since = min(self._observed - self._base_end, len(self._yaw_alarm))
-        return since > 0 and any(itertools.islice(reversed(self._yaw_alarm), since))
 
     def _held_roll_sign(self) -> int:
         """Sign of the fault's roll moment where the autopilot holds roll, 0 if unclear.

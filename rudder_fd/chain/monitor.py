@@ -447,10 +447,9 @@ class Monitor:
         if warm:
             centred = residual - self._mean
             z = centred / threshold
-            alarm = self.alarm.update(z)
-            self.isolator.observe(z, float(centred[I_ROLL]), tf.speed, tf.commands, float(tf.y[1]), tf.flow,
-                                  yaw_alarm=alarm[I_YAW_RATE])
+            self.isolator.observe(z, float(centred[I_ROLL]), tf.speed, tf.commands, float(tf.y[1]), tf.flow)
             self.resolver.observe(degrees4(tf.commands), degrees4(tf.flow))
+            alarm = self.alarm.update(z)
             if any(alarm[i] for i in DEFLECTION_CHANNELS):
                 found = self.isolator.isolate(self.alarm.fault_window_s(), self.alarm.change_s())
                 if (found is not None and found.attack_range_deg is not None

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import json
 
 import numpy as np
@@ -249,6 +250,20 @@ def test_a_new_family_changes_no_training_key(monkeypatch):
     monkeypatch.setitem(suite.FAMILIES, run.family, other)
     assert runner._scenario_key(run, config) != before
     assert [runner._scenario_key(r, config) for r in train_runs(quick=False)] == train_keys
+
+
+def test_a_cached_run_is_keyed_on_the_worker_and_the_observability_rule(monkeypatch):
+    """A cached run stores what the worker made of it and the time the fault became observable:
+    a change of either rule is a new key (neither is chain or simulator code)."""
+    from rudder_fd.evaluation import runner, scoring
+
+    before = runner._run_code()
+    assert runner._run_code() == before
+    monkeypatch.setattr(scoring, 'OBSERVABLE_DEG', scoring.OBSERVABLE_DEG + 1.0)
+    assert runner._run_code() != before
+    monkeypatch.undo()
+    assert runner._run_code() == before
+    assert 'run_code' in inspect.getsource(runner.evaluate).split("_key('run'")[1].split(')')[0]
 
 
 def test_a_kept_bag_is_simulated_again_when_the_simulator_changed(tmp_path):

@@ -14,6 +14,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import hashlib
+import inspect
 import json
 import math
 import os
@@ -78,6 +79,19 @@ def source_hash(parts: Sequence[str]) -> str:
         for f in files:
             h.update(f.relative_to(PACKAGE.parent).as_posix().encode())
             h.update(f.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def _run_code() -> str:
+    """Hash of what a cached run's result holds beyond the chain's and the simulator's code: the
+    worker that simulates, analyzes and reads the commands (:func:`run_task`, :func:`simulate`,
+    :func:`_monitor_setup`) and the observability rule whose time it stores
+    (:func:`~rudder_fd.evaluation.scoring.observable_time`). The rest of scoring runs on every
+    summary, from the cached events, and is in no key: a new scoring rule re-scores at once."""
+    h = hashlib.sha256()
+    for fn in (run_task, simulate, _monitor_setup, scoring.observable_time):
+        h.update(inspect.getsource(fn).encode())
+    h.update(repr(scoring.OBSERVABLE_DEG).encode())
     return h.hexdigest()[:16]
 
 
@@ -315,6 +329,7 @@ def evaluate(options: Options, work: Path, out: Path, log: Callable[[str], None]
     for d in (work, out):
         d.mkdir(parents=True, exist_ok=True)
     sim_hash, chain_hash, train_hash = source_hash(SIM_SOURCES), source_hash(CHAIN_SOURCES), source_hash(TRAIN_SOURCES)
+    run_code = _run_code()
     params_file = None if options.params_file is None else str(Path(options.params_file).resolve())
     if params_file is not None:
         from rudder_fd.params import offline_settings
@@ -352,6 +367,7 @@ def evaluate(options: Options, work: Path, out: Path, log: Callable[[str], None]
         model_sha.setdefault(t['config'], {})[t['method']] = meta['pt_sha256']
     results: dict[str, Any] = {'suite': 'quick' if options.quick else 'full', 'epochs': epochs,
                                'window_s': WINDOW_S, 'sim_code': sim_hash, 'chain_code': chain_hash,
+                               'run_code': run_code,
                                'suite_code': source_hash(SUITE_SOURCES),
                                'training': [{**t, 'path': _relative(t['path'], work)} for t in trained],
                                'sets': {}}
@@ -365,7 +381,7 @@ def evaluate(options: Options, work: Path, out: Path, log: Callable[[str], None]
                     analyses += [(m, 'cusum') for m in methods if m != 'svd-lstm']
                 if c.name == table5_config and run.kind == 'deflection' and run.degrees == 15.0:
                     analyses.append(('svd-lstm', 'persistence'))
-                key = _key('run', sim_hash, chain_hash, c.name, dataclasses.asdict(run), _scenario_key(run, c), analyses,
+                key = _key('run', sim_hash, chain_hash, run_code, c.name, dataclasses.asdict(run), _scenario_key(run, c), analyses,
                            {m: model_sha[c.name][m] for m, _ in analyses}, params_key)
                 tasks.append((run_task, (run, c.name, set_name, str(work), models[c.name], tuple(analyses),
                                          options.keep_bags, params_file),

@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import dataclasses
-import inspect
 import json
 
 import numpy as np
@@ -263,7 +262,11 @@ def test_a_cached_run_is_keyed_on_the_worker_and_the_observability_rule(monkeypa
     assert runner._run_code() != before
     monkeypatch.undo()
     assert runner._run_code() == before
-    assert 'run_code' in inspect.getsource(runner.evaluate).split("_key('run'")[1].split(')')[0]
+    config = CONFIG_BY_NAME['sailfish210']
+    run = fault_runs('dev', FULL_PLANS['dev'])[0]
+    key = runner._run_key(('sim', 'chain', before), run, config, [('svd-lstm', 'cusum')], {'svd-lstm': 'x'}, None)
+    assert runner._run_key(('sim', 'chain', before + '0'), run, config, [('svd-lstm', 'cusum')],
+                           {'svd-lstm': 'x'}, None) != key
 
 
 def test_a_kept_bag_is_simulated_again_when_the_simulator_changed(tmp_path):

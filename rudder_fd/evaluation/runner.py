@@ -99,6 +99,16 @@ def _key(*parts: Any) -> str:
     return hashlib.sha256(json.dumps(parts, sort_keys=True, default=str).encode()).hexdigest()[:20]
 
 
+def _run_key(codes: tuple[str, str, str], run: Run, config: Config, analyses: Sequence[tuple[str, str]],
+             model_shas: dict[str, str], params_key: str | None) -> str:
+    """Cache key of one run's result: the simulator's, the chain's and the worker's code
+    (:func:`_run_code`), the run, the scenario it flies, its analyses, their models and the
+    parameter file."""
+    sim_hash, chain_hash, run_code = codes
+    return _key('run', sim_hash, chain_hash, run_code, config.name, dataclasses.asdict(run),
+                _scenario_key(run, config), list(analyses), model_shas, params_key)
+
+
 def _cached(path: Path, key: str) -> dict[str, Any] | None:
     try:
         data = json.loads(path.read_text(encoding='utf-8'))
@@ -381,8 +391,8 @@ def evaluate(options: Options, work: Path, out: Path, log: Callable[[str], None]
                     analyses += [(m, 'cusum') for m in methods if m != 'svd-lstm']
                 if c.name == table5_config and run.kind == 'deflection' and run.degrees == 15.0:
                     analyses.append(('svd-lstm', 'persistence'))
-                key = _key('run', sim_hash, chain_hash, run_code, c.name, dataclasses.asdict(run), _scenario_key(run, c), analyses,
-                           {m: model_sha[c.name][m] for m, _ in analyses}, params_key)
+                key = _run_key((sim_hash, chain_hash, run_code), run, c, analyses,
+                               {m: model_sha[c.name][m] for m, _ in analyses}, params_key)
                 tasks.append((run_task, (run, c.name, set_name, str(work), models[c.name], tuple(analyses),
                                          options.keep_bags, params_file),
                               work / 'results' / set_name / c.name / f'{run.label}.json', key))

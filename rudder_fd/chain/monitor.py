@@ -448,7 +448,7 @@ class Monitor:
             centred = residual - self._mean
             z = centred / threshold
             self.isolator.observe(z, float(centred[I_ROLL]), tf.speed, tf.commands, float(tf.y[1]), tf.flow)
-            self.resolver.observe(degrees4(tf.commands), degrees4(tf.flow))
+            self.resolver.observe(degrees4(tf.commands), degrees4(tf.flow), float(centred[I_ROLL]))
             alarm = self.alarm.update(z)
             if any(alarm[i] for i in DEFLECTION_CHANNELS):
                 found = self.isolator.isolate(self.alarm.fault_window_s(), self.alarm.change_s())

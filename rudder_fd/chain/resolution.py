@@ -31,6 +31,13 @@ Evidence that settles it, as it arrives:
   The estimate is a mean roll balance and lags the blade, so nothing is judged while the
   command jumps; the inflow it is compared with takes sway and heave by their slow part
   (:data:`~rudder_fd.chain.features.FLOW_TIME_S`).
+* the roll residual, whether or not the autopilot holds roll: the predictor, trained on
+  healthy flight, credits every fin with the lift its command gives it. A stuck offset then
+  leaves a residual that stays while the fin's angle swings (waves, the autopilot's hunting),
+  a lost blade one that follows the angle, as the lift it is missing does (:meth:`TypeResolver.
+  _residual_follows`): the residual is regressed on the fin's angle of attack (command plus
+  inflow), both high-passed to keep the predictor's slow drift out, and the slope compared
+  with the one a lost blade would give, ``mean residual / mean angle``.
 
 A large offset far from the zero-lift one on a fin whose command has not travelled that
 far is a deflection at once (a 15 deg stuck offset in straight flight). Where the offset is
@@ -74,6 +81,19 @@ class ResolutionConfig:
         lies ``follow_sigmas`` standard errors beyond -1/2 (the midpoint), the side it lies on
         decides; the standard error counts one independent sample per ``settle_s``. Where the
         inflow swings against the command the angle hardly moves, and the verdict stays open
+    residual_highpass_s, residual_span_s, stay_sigmas, min_attack_deg : the roll-residual test
+        (:meth:`TypeResolver._residual_follows`). Over the last ``residual_span_s`` of ticks
+        since the decision where the fin's command held still, the roll residual and the
+        fin's angle, each less its mean over the ``residual_highpass_s`` before, are regressed
+        through the origin; the slope over ``mean residual / mean angle`` (the lost blade's,
+        whose residual is the lift of the whole angle) is near 1 for a lost blade and near 0 for
+        a stuck offset (the blade answers its command as the predictor expects). Judged once a
+        second after ``follow_s`` of high-passed ticks, with one independent sample per
+        ``settle_s``: a lost blade once the ratio lies ``follow_sigmas`` standard errors above
+        1/2, a stuck offset once it lies ``stay_sigmas`` below (a lost blade called a stuck
+        offset gets the milder action, so that side needs more); only where the mean angle is
+        at least ``min_attack_deg`` (a lost blade near zero angle lacks no lift to follow) and
+        never while a jam is a candidate (its residual follows the command, not the angle)
     lost_blade_ratio, small_offset_deg : an apparent offset smaller than ``small_offset_deg``
         (deg; the sailfish210 lost blades of the development set showed 4-10 deg, its 15 deg
         deflections 11-19 deg)
@@ -86,7 +106,11 @@ class ResolutionConfig:
 
     settle_s, follow_s, sweep_deg and follow_sigmas were chosen before measuring (settle_s from
     the isolator's 1.5 s mean window plus the roll's response); the development set then ran
-    with them.
+    with them. The residual test's four were set on the development set's Sailfish-210 lost
+    blades and open deflections (per-tick dumps, a tool outside the repository): a 5 s
+    high-pass keeps the wave and hunting band (periods of 5-10 s) and drops the predictor's
+    drift over manoeuvres; at 3 standard errors no stuck offset of those runs read as a lost
+    blade nor the reverse.
     """
 
     tolerance_deg: float = 2.5
@@ -100,10 +124,15 @@ class ResolutionConfig:
     follow_sigmas: float = 2.0
     lost_blade_ratio: float = 1.5
     small_offset_deg: float = 10.0
+    residual_highpass_s: float = 5.0
+    residual_span_s: float = 30.0
+    stay_sigmas: float = 3.0
+    min_attack_deg: float = 1.0
 
     def __post_init__(self) -> None:
         for name in ('tolerance_deg', 'travel_span_s', 'move_deg', 'settle_s', 'follow_s', 'sweep_deg',
-                     'follow_sigmas', 'confirm_s', 'small_offset_deg'):
+                     'follow_sigmas', 'confirm_s', 'small_offset_deg', 'residual_highpass_s', 'residual_span_s',
+                     'stay_sigmas', 'min_attack_deg'):
             if not getattr(self, name) > 0:
                 raise ValueError(f'ResolutionConfig.{name} must be > 0, got {getattr(self, name)}')
         if not 0 <= self.tolerance_share < 1:
@@ -127,6 +156,8 @@ class _Open:
     against: dict[FaultType, int] | None = None   # ticks on end the estimate contradicted each
     ticks: int = 0                   # decide() calls since the decision
     track: deque = field(default_factory=deque)   # (command mean + inflow, offset) pairs since the decision (deg)
+    raw: deque = field(default_factory=deque)     # (angle (deg), roll residual) of the last residual_highpass_s
+    passed: deque = field(default_factory=deque)  # (angle, residual, both less raw's mean) of the last residual_span_s
 
 
 class TypeResolver:
@@ -158,17 +189,25 @@ class TypeResolver:
         self._rate = float(rate_hz)
         self._open: _Open | None = None
         self._flow: list[float] | None = None
+        self._roll_residual: float | None = None
+        self._highpass = max(2, round(cfg.residual_highpass_s * rate_hz))
+        self._span = max(3, round(cfg.residual_span_s * rate_hz))
 
     def reset(self) -> None:
         self._commands.clear()
         self._open = None
         self._flow = None
+        self._roll_residual = None
 
-    def observe(self, commands_deg: tuple[float, ...], flow_deg: tuple[float, ...] | None = None) -> None:
-        """Every warm tick: the fin commands and inflow angles (deg, FINS order; inflow None: 0)."""
+    def observe(self, commands_deg: tuple[float, ...], flow_deg: tuple[float, ...] | None = None,
+                roll_residual: float | None = None) -> None:
+        """Every warm tick: the fin commands and inflow angles (deg, FINS order; inflow None: 0)
+        and the roll residual (the predictor's, less its healthy mean; None: no residual test)."""
         self._commands.append(commands_deg)
         if flow_deg is not None:
             self._flow = [float(f) for f in flow_deg]
+        self._roll_residual = (None if roll_residual is None or not math.isfinite(roll_residual)
+                               else float(roll_residual))
 
     def steady_flow(self, fin: str) -> float:
         """The inflow angle at ``fin`` last observed (deg; 0 before any): the front end's, sway
@@ -245,7 +284,8 @@ class TypeResolver:
             op = self._open = _Open(fin, sign, t, offset_deg, command_deg, flow_deg,
                                     self._initial(fin, offset_deg, command_deg, flow_deg, attack_before_deg),
                                     None if offset_deg is None else command_deg + offset_deg, {},
-                                    track=deque(maxlen=self._commands.maxlen))
+                                    track=deque(maxlen=self._commands.maxlen), raw=deque(maxlen=self._highpass),
+                                    passed=deque(maxlen=self._span))
         op.ticks += 1
         i = FINS.index(fin)
         still = self.held_still(i)     # not while the command jumps: the estimate lags it
@@ -253,9 +293,21 @@ class TypeResolver:
             recent = [self._commands[-k][i] for k in range(1, self._settle + 1)]
             op.track.append((sum(recent) / len(recent) + self.steady_flow(fin), offset_deg))
         cands = op.candidates
+        if still and self._roll_residual is not None:
+            op.raw.append((command_deg + flow_deg, self._roll_residual))
+            if len(op.raw) == op.raw.maxlen:
+                ma = sum(a for a, _ in op.raw) / len(op.raw)
+                my = sum(y for _, y in op.raw) / len(op.raw)
+                a, y = op.raw[-1]
+                op.passed.append((a, y, a - ma, y - my))
         if len(cands) > 1:
             if self.has_current and blade_loaded:
                 cands.discard(FaultType.BLADE_OFF)
+            if (FaultType.JAM not in cands and FaultType.BLADE_OFF in cands
+                    and op.ticks % max(1, round(self._rate)) == 0):
+                follows = self._residual_follows(op)
+                if follows is not None:
+                    self._settle_on(cands, stays=not follows)
             if self.offset_follows_motion and offset_deg is not None:
                 # the estimate follows the blade: drop what it keeps contradicting
                 # (judged only where the command has held still: the estimate lags a moving blade)
@@ -311,6 +363,32 @@ class TypeResolver:
         if slope + cfg.follow_sigmas * se < -0.5:
             return True
         if slope - cfg.follow_sigmas * se > -0.5:
+            return False
+        return None
+
+    def _residual_follows(self, op: _Open) -> bool | None:
+        """True: the roll residual follows the fin's angle of attack as a lost blade's does; False:
+        it stays while the angle swings (a stuck offset); None: not known yet (see
+        :attr:`ResolutionConfig.residual_highpass_s`)."""
+        cfg = self.config
+        passed = op.passed
+        n = len(passed)
+        if n < max(3, round(cfg.follow_s * self._rate)):
+            return None
+        mean_a = sum(p[0] for p in passed) / n
+        mean_y = sum(p[1] for p in passed) / n
+        sxx = sum(p[2] ** 2 for p in passed)
+        if abs(mean_a) < cfg.min_attack_deg or sxx <= 0.0 or mean_y == 0.0:
+            return None
+        slope = sum(p[2] * p[3] for p in passed) / sxx
+        resid = sum((p[3] - slope * p[2]) ** 2 for p in passed) / (n - 1)
+        independent = max(3.0, n / self._settle)
+        se = math.sqrt(resid / (sxx / n) / (independent - 2))
+        lost = mean_y / mean_a              # the slope of a blade that makes no lift at any angle
+        ratio, ratio_se = slope / lost, se / abs(lost)
+        if ratio - cfg.follow_sigmas * ratio_se > 0.5:
+            return True
+        if ratio + cfg.stay_sigmas * ratio_se < 0.5:
             return False
         return None
 

@@ -166,43 +166,53 @@ def test_the_spent_locked_families_fly_their_shapes():
 
 
 def test_the_locked_families_fly_their_shapes():
-    """Orbit: closed laps of 12 waypoints at one radius (50-150 m) and depth, transits of 200-500
-    m, route for the whole run; sprint: new speeds within 1.5-2.5 m/s and depth steps of at most
-    10 m; dive: depth changes of 15 m or more, course changes of 20-150 deg. The first locked runs
-    are valid scenarios on every variant."""
+    """Eight: circles of 12 waypoints at one radius (60-200 m) and depth, touching at the
+    crossing and flown opposite ways round, transits of 200-500 m, route for the whole run;
+    spiral: out from 40 m to 250-400 m and back, gliding in depth within 4-50 m; weave:
+    setpoints every 5 s, heading steps no larger than the steepest swing's (45 deg in 30 s),
+    depths within 4-50 m, speeds within
+    1.5-2.5 m/s. The first locked runs are valid scenarios on every variant."""
     import math
 
     from rudder_fd.evaluation import suite
     from rudder_fd.evaluation.runner import run_scenario
 
+    def route(pts):
+        return [math.dist((a['north_m'], a['east_m']), (b['north_m'], b['east_m'])) for a, b in zip(pts, pts[1:])]
+
     for seed in range(5):
-        mission, env = suite.LOCKED_FAMILIES['locked5_orbit'](np.random.default_rng([seed, 7]), 1800.0)
+        mission, env = suite.LOCKED_FAMILIES['locked6_eight'](np.random.default_rng([seed, 7]), 1800.0)
         pts = mission['waypoints']
-        lap = [(p['north_m'], p['east_m']) for p in pts[:13]]
-        centre = np.mean(lap[:12], axis=0)
-        radii = [math.dist(centre, q) for q in lap]
-        assert 49.5 <= min(radii) and max(radii) <= 150.5 and max(radii) - min(radii) < 0.5
-        assert math.dist(lap[0], lap[12]) < 0.2 and len({p['depth_m'] for p in pts[:13]}) == 1
         assert env['current']['speed_mps'] <= 0.5 and env['waves']['significant_height_m'] <= 2.5
-        route = [math.dist((a['north_m'], a['east_m']), (b['north_m'], b['east_m'])) for a, b in zip(pts, pts[1:])]
-        assert sum(route) >= (mission['speed_mps'] + 0.5) * 1800.0
-        hops = [d for d in route if d > 2 * 150 * math.sin(math.pi / 12) + 0.5]        # longer than any chord
-        assert hops and all(199.8 <= d <= 500.2 for d in hops)
+        assert sum(route(pts)) >= (mission['speed_mps'] + 0.5) * 1800.0
+        crossing = (pts[11]['north_m'], pts[11]['east_m'])
+        assert math.dist(crossing, (pts[23]['north_m'], pts[23]['east_m'])) < 0.2     # both circles end there
+        for circle in (pts[0:12], pts[12:24]):
+            q = [(p['north_m'], p['east_m']) for p in circle]
+            centre = np.mean(q, axis=0)
+            radii = [math.dist(centre, x) for x in q]
+            assert 59.5 <= min(radii) and max(radii) <= 200.5 and max(radii) - min(radii) < 0.5
+        turn = [np.cross(np.subtract(b, a), np.subtract(c, b)) for a, b, c in zip(
+            *[[(p['north_m'], p['east_m']) for p in pts[k:24]] for k in range(3)])]
+        assert np.sign(turn[3]) == -np.sign(turn[15])                     # one each way round
+        assert len({p['depth_m'] for p in pts[:24]}) == 1
+        hops = [d for d in route(pts) if d > 2 * 200 * math.sin(math.pi / 12) + 0.5]
+        assert all(199.8 <= d <= 500.2 for d in hops)
 
-        mission, _ = suite.LOCKED_FAMILIES['locked5_sprint'](np.random.default_rng([seed, 7]), 1800.0)
-        speeds = [p['speed_mps'] for p in mission['schedule'] if 'speed_mps' in p]
-        depths = [p['depth_m'] for p in mission['schedule'] if 'depth_m' in p]
-        assert len(speeds) > 10 and all(1.5 <= v <= 2.5 for v in speeds)
-        assert all(4 <= d <= 50 for d in depths) and all(abs(b - a) <= 10.05 for a, b in zip(depths, depths[1:]))
+        mission, _ = suite.LOCKED_FAMILIES['locked6_spiral'](np.random.default_rng([seed, 7]), 1800.0)
+        pts = mission['waypoints']
+        depths = [p['depth_m'] for p in pts]
+        assert all(4 <= d <= 50 for d in depths) and all(abs(b - a) <= 3.0 for a, b in zip(depths, depths[1:]))
+        assert sum(route(pts)) >= (mission['speed_mps'] + 0.5) * 1800.0
 
-        mission, _ = suite.LOCKED_FAMILIES['locked5_dive'](np.random.default_rng([seed, 7]), 1800.0)
-        depths = [p['depth_m'] for p in mission['schedule'] if 'depth_m' in p]
-        headings = [p['heading_deg'] for p in mission['schedule'] if 'heading_deg' in p]
-        steps = [abs((b - a + 180) % 360 - 180) for a, b in zip(headings, headings[1:])]
-        assert all(abs(b - a) >= 14.95 for a, b in zip(depths, depths[1:])) and all(4 <= d <= 50 for d in depths)
-        assert all(19.9 <= d <= 150.1 for d in steps)
-        times = [p['t_s'] for p in mission['schedule']]
-        assert times == sorted(times) and len(set(times)) == len(times)
+        mission, _ = suite.LOCKED_FAMILIES['locked6_weave'](np.random.default_rng([seed, 7]), 1800.0)
+        sched = mission['schedule']
+        assert [p['t_s'] for p in sched[:3]] == [0.0, 5.0, 10.0]
+        speeds = [p['speed_mps'] for p in sched if 'speed_mps' in p]
+        depths = [p['depth_m'] for p in sched]
+        steps = [abs((b['heading_deg'] - a['heading_deg'] + 180) % 360 - 180) for a, b in zip(sched, sched[1:])]
+        assert all(1.5 <= v <= 2.5 for v in speeds) and len(speeds) >= 3
+        assert all(4 <= d <= 50 for d in depths) and max(steps) <= 2 * math.pi * 45 / 30 * 5 + 0.3 * 5 + 0.2
 
     for run in suite.fault_runs('locked', suite.FULL_PLANS['locked'])[:12]:
         for config in suite.CONFIGS:

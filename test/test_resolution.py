@@ -188,6 +188,73 @@ def test_where_the_autopilot_holds_roll_a_lost_blade_is_judged_by_the_angle_it_h
         TypeResolver(RATE, has_current=True, offset_follows_motion=False, leverage=(1.0,) * 4)
 
 
+def _held_roll(r, residual_of, n=600, seed=3, mean_cmd=3.0, swing=1.5, flow=1.0, before=()):
+    """The port fin of a roll-held vehicle, 5 deg of compensation on it (the offset estimate
+    stays put), its command swung +-``swing`` deg (7 s period: waves, hunting) about
+    ``mean_cmd``; the roll residual is ``residual_of(angle of attack)`` plus noise. Returns the
+    candidates of every tick."""
+    rng = np.random.default_rng(seed)
+    seen = []
+    for cmd in before:
+        r.observe((0.0, 0.0, cmd, 0.0), (0.0, 0.0, flow, 0.0), 0.0)
+    for k in range(n):
+        cmd = mean_cmd + swing * math.sin(2 * math.pi * k / (7 * RATE))
+        res = residual_of(cmd + flow) + rng.normal(0.0, 5e-4)
+        r.observe((0.0, 0.0, cmd, 0.0), (0.0, 0.0, flow, 0.0), res)
+        seen.append(r.decide(k / RATE, 'port', -1, -5.0, cmd, flow, False, attack_before_deg=4.0))
+    return seen
+
+
+K_ROLL = 0.0027        # rad of roll residual per deg of the port fin's lift (sailfish210 at 2 m/s)
+
+
+def test_where_roll_is_held_a_residual_following_the_fins_angle_is_a_lost_blade():
+    """The predictor credits the fin with its command's lift: a lost blade's residual is the lift
+    of its whole angle, so it swings with the angle; the offset estimate alone (the compensation's
+    size, within -a / (1 - h)) cannot tell."""
+    held = TypeResolver(RATE, has_current=True, offset_follows_motion=False)
+    seen = _held_roll(held, lambda a: K_ROLL * a)
+    assert set(seen[0]) == {FaultType.BLADE_OFF, FaultType.DEFLECTION}
+    assert (FaultType.DEFLECTION,) not in seen
+    assert seen[-1] == (FaultType.BLADE_OFF,)
+    assert seen.index((FaultType.BLADE_OFF,)) <= 30 * RATE
+
+
+def test_where_roll_is_held_a_residual_that_stays_while_the_angle_swings_is_a_deflection():
+    """A stuck blade answers its command as the predictor expects: the residual is the offset's
+    lift and stays. A slow drift of the predictor (0.002 rad in a minute) is high-passed away."""
+    held = TypeResolver(RATE, has_current=True, offset_follows_motion=False)
+    seen = _held_roll(held, lambda a: 0.0135)
+    assert (FaultType.BLADE_OFF,) not in seen
+    assert seen[-1] == (FaultType.DEFLECTION,)
+    drift = TypeResolver(RATE, has_current=True, offset_follows_motion=False)
+    k = iter(range(10 ** 6))
+    seen = _held_roll(drift, lambda a: 0.0135 + 0.002 * next(k) / (60 * RATE))
+    assert (FaultType.BLADE_OFF,) not in seen
+    assert seen[-1] == (FaultType.DEFLECTION,)
+
+
+def test_the_residual_test_needs_a_lost_blade_to_lack_lift_and_no_jam_among_the_candidates():
+    # the fin's angle swings about zero: a lost blade there lacks no lift to follow
+    near_zero = TypeResolver(RATE, has_current=True, offset_follows_motion=False)
+    seen = _held_roll(near_zero, lambda a: K_ROLL * a, mean_cmd=-1.0, swing=1.5, flow=1.0)
+    assert all(len(c) == 2 for c in seen)
+    # without current sensors a jam stays possible (the blade would stand at -2 deg, where the
+    # fin was commanded before) and its residual follows the command: not judged
+    no_current = TypeResolver(RATE, has_current=False, offset_follows_motion=False)
+    seen = _held_roll(no_current, lambda a: 0.0135, before=(-2.0,) * 20)
+    assert FaultType.JAM in seen[0] and all(FaultType.JAM in c for c in seen)
+    # without a residual (a caller that gives none) nothing changes either
+    silent = TypeResolver(RATE, has_current=True, offset_follows_motion=False)
+    for k in range(600):
+        cmd = 3.0 + 1.5 * math.sin(2 * math.pi * k / 70)
+        silent.observe((0.0, 0.0, cmd, 0.0), (0.0, 0.0, 1.0, 0.0))
+        cands = silent.decide(k / RATE, 'port', -1, -5.0, cmd, 1.0, False, attack_before_deg=4.0)
+    assert len(cands) == 2
+    with pytest.raises(ValueError, match='stay_sigmas'):
+        ResolutionConfig(stay_sigmas=0.0)
+
+
 def test_unloaded_level_evidence_sees_a_trim_load_and_never_a_lost_blade():
     rng = np.random.default_rng(11)
     noise = (0.011,) * 4

@@ -8,7 +8,7 @@ Three sets, disjoint in mission families and in seeds (DESIGN.md, "How results a
 * **dev** -- the development set, for tuning: :data:`DEV_FAMILIES`, seeds from
   :data:`DEV_SEED`;
 * **locked** -- the locked test set, run to report and never to tune: :data:`LOCKED_FAMILIES`
-  (other routes -- station orbits, speed work, long climbs and dives -- speeds
+  (other routes -- figure eights, spirals out and back, weaving -- speeds
   1.5-2.5 m/s, depths to 50 m, sea states to Hs 2.5 m and currents to 0.5 m/s), seeds from
   :data:`LOCKED_SEED`. When a change is made because of a locked result, the set is spent:
   draw a new one (change :data:`LOCKED_SEED` and the families) and say so in docs/evaluation.md.
@@ -30,8 +30,10 @@ from rudder_fd.fins import FINS
 
 TRAIN_SEED: Final[int] = 101
 DEV_SEED: Final[int] = 10_000
-LOCKED_SEED: Final[int] = 130_000
-"""The fifth locked set. The first (seed 50000, families locked_*) was spent by the fix that
+LOCKED_SEED: Final[int] = 150_000
+"""The sixth locked set (families locked6_*: figure eights, spirals, weaving), drawn before any of
+its runs was analysed. The fifth (seed 130000, families locked5_*: station orbits, speed work,
+long climbs and dives) was spent by the revert that followed its fourth run. The first (seed 50000, families locked_*) was spent by the fix that
 followed its fourth run, the second (seed 70000, families locked2_*) by the training missions
 added after its first run, the third (seed 90000, families locked3_*: expanding squares, depth
 yo-yos, stars) by the development family and pitch-alarm change that followed its fourth run,
@@ -258,91 +260,108 @@ def _dev_terrain(rng, duration):
     return mission, _environment(rng, (0.0, 0.5), (0.0, 2.5))
 
 
-def _locked_orbit(rng, duration):
-    """Station orbits: 1-2 laps round a point at a radius of 50-150 m (12 waypoints a lap, either
-    way round), each at its own depth (4-50 m), joined by straight transits of 200-500 m; route
-    enough for the whole run at full speed in the strongest current (0.5 m/s), so the vehicle
-    never runs out of waypoints."""
+def _route_mission(speed: float, points: list[dict[str, float]]) -> dict[str, Any]:
+    """A 'waypoints' mission along ``points``, starting at the first one's depth, headed for it."""
+    first = points[0]
+    return {'kind': 'waypoints', 'speed_mps': speed, 'depth_m': first['depth_m'],
+            'heading_deg': round(math.degrees(math.atan2(first['east_m'], first['north_m'])) % 360, 1),
+            'waypoints': points}
+
+
+def _locked_eight(rng, duration):
+    """Figure eights: two circles of one radius (60-200 m) touching at the crossing, flown one
+    each way round (12 waypoints a circle), 1-2 eights at a depth of their own (4-50 m), joined by
+    transits of 200-500 m; route for the whole run at full speed in the strongest current."""
     speed = round(float(rng.uniform(1.5, 2.5)), 2)
     points: list[dict[str, float]] = []
-    travelled = 0.0
-    while True:
-        radius, way = float(rng.uniform(50, 150)), float(rng.choice((-1, 1)))
+    travelled, here = 0.0, np.zeros(2)
+    while travelled < (speed + 0.5) * duration * 1.1:
+        radius, axis = float(rng.uniform(60, 200)), float(rng.uniform(0, 2 * math.pi))
         depth = round(float(rng.uniform(4, 50)), 1)
-        start = float(rng.uniform(0, 2 * math.pi))
-        laps = int(rng.integers(1, 3))
-        if points:              # a transit from the last orbit's end to this one's first waypoint
+        if points:
             leg, bearing = float(rng.uniform(200, 500)), float(rng.uniform(0, 2 * math.pi))
-            entry = np.array([points[-1]['north_m'], points[-1]['east_m']]) + leg * np.array(
-                [math.cos(bearing), math.sin(bearing)])
+            here = here + leg * np.array([math.cos(bearing), math.sin(bearing)])
+            points.append({'north_m': round(float(here[0]), 1), 'east_m': round(float(here[1]), 1), 'depth_m': depth})
             travelled += leg
-        else:
-            entry = radius * np.array([math.cos(start), math.sin(start)])
-        centre = entry - radius * np.array([math.cos(start), math.sin(start)])
-        for k in range(12 * laps + 1):
-            a = start + way * 2 * math.pi * k / 12
-            points.append({'north_m': round(float(centre[0] + radius * math.cos(a)), 1),
-                           'east_m': round(float(centre[1] + radius * math.sin(a)), 1), 'depth_m': depth})
-        travelled += 2 * radius * math.sin(math.pi / 12) * 12 * laps        # the chords flown
-        if travelled >= (speed + 0.5) * duration * 1.1:
-            break
-    first = points[0]
-    mission = {'kind': 'waypoints', 'speed_mps': speed, 'depth_m': first['depth_m'],
-               'heading_deg': round(math.degrees(math.atan2(first['east_m'], first['north_m'])) % 360, 1),
-               'waypoints': points}
-    return mission, _environment(rng, (0.0, 0.5), (0.0, 2.5))
+        along = np.array([math.cos(axis), math.sin(axis)])
+        for _ in range(int(rng.integers(1, 3))):
+            for side in (1.0, -1.0):           # the first circle one way round, the second the other
+                centre = here + side * radius * along
+                start = axis + (math.pi if side > 0 else 0.0)
+                for k in range(1, 13):
+                    a = start - side * 2 * math.pi * k / 12
+                    q = centre + radius * np.array([math.cos(a), math.sin(a)])
+                    points.append({'north_m': round(float(q[0]), 1), 'east_m': round(float(q[1]), 1),
+                                   'depth_m': depth})
+                travelled += 24 * radius * math.sin(math.pi / 12)
+        here = np.array([points[-1]['north_m'], points[-1]['east_m']])
+    return _route_mission(speed, points), _environment(rng, (0.0, 0.5), (0.0, 2.5))
 
 
-def _locked_sprint(rng, duration):
-    """Speed work: every 30-90 s a new speed (1.5-2.5 m/s, seven times in ten), a course change of
-    5-60 deg (six in ten) and a depth step of 2-10 m (half the time), held within 4-50 m (a step
-    against a limit is shorter)."""
-    heading, depth = float(rng.uniform(0, 360)), float(rng.uniform(8, 45))
-    points = [{'t_s': 0.0, 'depth_m': round(depth, 1), 'heading_deg': round(heading, 1),
-               'speed_mps': round(float(rng.uniform(1.5, 2.5)), 2)}]
-    t = float(rng.uniform(30, 90))
+def _locked_spiral(rng, duration):
+    """Spirals: out from a point and back in (radius 40 -> 250-400 m -> 40 m, 16 waypoints a
+    turn, either way round), the depth gliding on a straight line from one end to the other of
+    4-50 m over each half; the yaw rate falls and rises with the radius. Route for the whole run
+    at full speed in the strongest current."""
+    speed = round(float(rng.uniform(1.5, 2.5)), 2)
+    points: list[dict[str, float]] = []
+    travelled, centre = 0.0, np.zeros(2)
+    while travelled < (speed + 0.5) * duration * 1.1:
+        outer, turns = float(rng.uniform(250, 400)), int(rng.integers(3, 6))
+        way, phase = float(rng.choice((-1, 1))), float(rng.uniform(0, 2 * math.pi))
+        d0, d1 = float(rng.uniform(4, 50)), float(rng.uniform(4, 50))
+        n = 16 * turns
+        radii = [40.0 + (outer - 40.0) * k / n for k in range(n + 1)]
+        for half, (rs, da, db) in enumerate(((radii, d0, d1), (radii[::-1][1:], d1, d0))):
+            for k, r in enumerate(rs):
+                a = phase + way * 2 * math.pi * (k if half == 0 else n + 1 + k) / 16
+                q = centre + r * np.array([math.cos(a), math.sin(a)])
+                points.append({'north_m': round(float(q[0]), 1), 'east_m': round(float(q[1]), 1),
+                               'depth_m': round(da + (db - da) * k / max(1, len(rs) - 1), 1)})
+        travelled += 2 * sum(2 * math.pi * r / 16 for r in radii)
+        centre = centre + float(rng.uniform(300, 600)) * np.array([math.cos(phase), math.sin(phase)])
+    return _route_mission(speed, points), _environment(rng, (0.0, 0.5), (0.0, 2.5))
+
+
+def _locked_weave(rng, duration):
+    """Weaving: heading and depth swing smoothly (setpoints every 5 s): the heading about a course
+    that drifts 0-0.3 deg/s, by 10-45 deg with a period of 30-120 s, the depth about 10-40 m by
+    2-10 m with a period of 40-200 s (held within 4-50 m); every 60-300 s a new speed
+    (1.5-2.5 m/s), and each swing's amplitude and period drawn anew every 2-6 of its periods (the
+    course and mean depth moved so the setpoints run on: the mean depth within 10-40 m)."""
+    course, drift = float(rng.uniform(0, 360)), float(rng.uniform(-0.3, 0.3))
+    mean_depth = float(rng.uniform(10, 40))
+
+    def swing(amplitude, period):
+        return float(rng.uniform(*amplitude)), float(rng.uniform(*period)), float(rng.uniform(0, 2 * math.pi))
+
+    h_amp, h_per, h_ph = swing((10, 45), (30, 120))
+    d_amp, d_per, d_ph = swing((2, 10), (40, 200))
+    h_until, d_until = float(rng.integers(2, 7)) * h_per, float(rng.integers(2, 7)) * d_per
+    next_speed = float(rng.uniform(60, 300))
+    points: list[dict[str, Any]] = []
+    t = 0.0
     while t < duration:
-        p: dict[str, Any] = {'t_s': round(t, 1)}
-        if rng.random() < 0.7:
+        if t >= h_until:            # a new swing, its course moved so that the heading runs on
+            was = h_amp * math.sin(2 * math.pi * t / h_per + h_ph)
+            h_amp, h_per, h_ph = swing((10, 45), (30, 120))
+            course += was - h_amp * math.sin(2 * math.pi * t / h_per + h_ph)
+            h_until = t + float(rng.integers(2, 7)) * h_per
+        if t >= d_until:
+            was = d_amp * math.sin(2 * math.pi * t / d_per + d_ph)
+            d_amp, d_per, d_ph = swing((2, 10), (40, 200))
+            mean_depth = min(40.0, max(10.0, mean_depth + was - d_amp * math.sin(2 * math.pi * t / d_per + d_ph)))
+            d_until = t + float(rng.integers(2, 7)) * d_per
+        heading = (course + drift * t + h_amp * math.sin(2 * math.pi * t / h_per + h_ph)) % 360
+        depth = min(50.0, max(4.0, mean_depth + d_amp * math.sin(2 * math.pi * t / d_per + d_ph)))
+        p: dict[str, Any] = {'t_s': round(t, 1), 'heading_deg': round(heading, 1), 'depth_m': round(depth, 1)}
+        if not points:
             p['speed_mps'] = round(float(rng.uniform(1.5, 2.5)), 2)
-        if rng.random() < 0.6:
-            heading = (heading + float(rng.choice((-1, 1))) * float(rng.uniform(5, 60))) % 360
-            p['heading_deg'] = round(heading, 1)
-        if rng.random() < 0.5:
-            depth = min(50.0, max(4.0, depth + float(rng.choice((-1, 1))) * float(rng.uniform(2, 10))))
-            p['depth_m'] = round(depth, 1)
-        if len(p) > 1:
-            points.append(p)
-        t += float(rng.uniform(30, 90))
-    return _schedule_mission(points), _environment(rng, (0.0, 0.5), (0.0, 2.5))
-
-
-def _locked_dive(rng, duration):
-    """Long climbs and dives: a new depth every 80-200 s (the first after 30-80 s) at least 15 m
-    from the last (4-50 m), and, on their own clock, course changes of 20-150 deg either way every
-    25-80 s (the first after 20-60 s), one in five with a new speed (1.5-2.5 m/s)."""
-    depth = float(rng.uniform(4, 50))
-    points = [{'t_s': 0.0, 'depth_m': round(depth, 1), 'heading_deg': round(float(rng.uniform(0, 360)), 1),
-               'speed_mps': round(float(rng.uniform(1.5, 2.5)), 2)}]
-    setpoints: dict[float, dict[str, Any]] = {}
-    t = float(rng.uniform(30, 80))
-    while t < duration:
-        while True:
-            new = float(rng.uniform(4, 50))
-            if abs(new - depth) >= 15.0:
-                break
-        depth = new
-        setpoints.setdefault(round(t, 1), {})['depth_m'] = round(depth, 1)
-        t += float(rng.uniform(80, 200))
-    heading, t = points[0]['heading_deg'], float(rng.uniform(20, 60))
-    while t < duration:
-        heading = (heading + float(rng.choice((-1, 1))) * float(rng.uniform(20, 150))) % 360
-        entry = setpoints.setdefault(round(t, 1), {})
-        entry['heading_deg'] = round(heading, 1)
-        if rng.random() < 0.2:
-            entry['speed_mps'] = round(float(rng.uniform(1.5, 2.5)), 2)
-        t += float(rng.uniform(25, 80))
-    points += [{'t_s': at, **setpoints[at]} for at in sorted(setpoints)]
+        elif t >= next_speed:
+            p['speed_mps'] = round(float(rng.uniform(1.5, 2.5)), 2)
+            next_speed = t + float(rng.uniform(60, 300))
+        points.append(p)
+        t += 5.0
     return _schedule_mission(points), _environment(rng, (0.0, 0.5), (0.0, 2.5))
 
 
@@ -397,10 +416,10 @@ detector while this set's did not (the envelope's deep and strong-current edge w
 dev_racetrack, dev_helix and dev_terrain are the fourth locked set's families (locked4_*), spent
 after its eighth run: there 4-7 of 64 15 deg deflections per variant were named on the wrong fin
 or missed while this set named all of its own (24 of 24), so it had nothing left to tune on."""
-LOCKED_FAMILIES: Final[dict[str, Family]] = {'locked5_orbit': _locked_orbit, 'locked5_sprint': _locked_sprint,
-                                             'locked5_dive': _locked_dive}
-LOCKED_ROUTES: Final[str] = ('station orbits of 50-150 m radius joined by transits, speed work with course and '
-                             'depth steps, long climbs and dives with course changes on their own clock')
+LOCKED_FAMILIES: Final[dict[str, Family]] = {'locked6_eight': _locked_eight, 'locked6_spiral': _locked_spiral,
+                                             'locked6_weave': _locked_weave}
+LOCKED_ROUTES: Final[str] = ('figure eights of 60-200 m radius joined by transits, spirals out to 250-400 m and back '
+                             'with gliding depth, smooth weaving in heading and depth')
 """The locked families' routes, in words (docs/evaluation.md)."""
 FAMILIES: Final[dict[str, Family]] = {**DEV_FAMILIES, **LOCKED_FAMILIES}
 

@@ -35,7 +35,8 @@ from rudder_fd.chain.diagnosis import ACTION, LEVEL_OF, SEVERITY, DiagnosisLatch
 from rudder_fd.chain.features import FeatureFrontEnd
 from rudder_fd.chain.isolation import IsolationConfig, Isolator
 from rudder_fd.chain.residuals import Predictor, ResidualEngine
-from rudder_fd.chain.resolution import BladeLoadEvidence, TypeResolver, UnloadedLevelEvidence, degrees4
+from rudder_fd.chain.resolution import (BladeLoadEvidence, ResidualEvidence, TypeResolver, UnloadedLevelEvidence,
+                                      degrees4)
 from rudder_fd.chain.synchronizer import Frame, Synchronizer
 from rudder_fd.chain.threshold import CHANNELS, ThresholdCalibration
 from rudder_fd.errors import ModelError
@@ -357,6 +358,8 @@ class Monitor:
                                if self._unloaded is not None else None)
         # ((fin, onset), offset (deg)): where the current rules' unresolved finding put a stuck blade
         self._stuck: tuple[tuple[str, float], float] | None = None
+        # [(fin, onset), its roll-residual test, the test's verdict]: the same finding's type by motion
+        self._stuck_residual: list[Any] | None = None
         nan4 = (math.nan,) * 4
         self.diagnosis = Diagnosis(0.0, Status.WARMUP, None, (), nan4, nan4)
         self.ticks = 0
@@ -426,6 +429,7 @@ class Monitor:
                 if self._current is not None:
                     self._current.reset()
                 self._stuck = None      # with the current rules' findings it belongs to
+                self._stuck_residual = None
         if frame.stale:
             if self.diagnosis.status is not Status.STALE:
                 self._suspend()
@@ -440,8 +444,9 @@ class Monitor:
             self._no_verdict(self._publish(frame.t, status, fault, (), None))
             return
         measured, predicted, residual, threshold = self.engine.push(tf)
-        current_event = self._current_event(frame.t, tf) if self._current is not None else None
         warm = self.front.warm and self.engine.ready
+        roll = float(residual[I_ROLL] - self._mean[I_ROLL]) if warm else None
+        current_event = self._current_event(frame.t, tf, roll) if self._current is not None else None
         alarm = (False,) * 4
         deflection: FaultEvent | None = None
         if warm:
@@ -543,7 +548,7 @@ class Monitor:
         predicted = per_rad * abs(self._current.load_angle(i, tf.commands[i], tf.flow) + math.radians(found.offset_deg))
         return self._blade.update(found.fin, measured, predicted, floor, noise)
 
-    def _current_event(self, t: float, tf: Any) -> FaultEvent | None:
+    def _current_event(self, t: float, tf: Any, roll_residual: float | None = None) -> FaultEvent | None:
         """The most severe current-based finding of this tick (jam > blade off), or None.
 
         A diagnosed stuck offset tells the current rules where its blade sits. A lost-blade
@@ -554,7 +559,10 @@ class Monitor:
         the current rules could only judge it once the command moved far from there (sailfish210,
         development families: lost elevator blades stayed open 20 s and more while the partner
         drew four times their current). The current rules' span test tells a blade stuck at zero
-        lift from a lost one without it.
+        lift from a lost one without it, and so does the roll residual
+        (:class:`~rudder_fd.chain.resolution.ResidualEvidence`, ``roll_residual``: the
+        predictor's, less its healthy mean; None on a tick without one): it stays while the
+        fin's angle swings if the blade is there, and follows the angle if it is lost.
         """
         latched = self.latch.latched
         known = np.zeros(len(FINS))
@@ -586,13 +594,31 @@ class Monitor:
                 stuck = self._stuck[1]
             elif math.isfinite(stuck):
                 self._stuck = (found, stuck)
-            return FaultEvent.unresolved((FaultType.BLADE_OFF, FaultType.DEFLECTION), event.fin, t,
-                                         direction_of(event.fin, 1 if stuck > 0 else -1), stuck)
+            direction = direction_of(event.fin, 1 if stuck > 0 else -1)
+            follows = self._stuck_follows(found, i, tf, roll_residual)
+            if follows is True:
+                return FaultEvent.make(FaultType.BLADE_OFF, event.fin, t)
+            if follows is False and math.isfinite(stuck):
+                return FaultEvent.make(FaultType.DEFLECTION, event.fin, t, direction, stuck)
+            return FaultEvent.unresolved((FaultType.BLADE_OFF, FaultType.DEFLECTION), event.fin, t, direction, stuck)
         if offset is not None and event.fin == latched.fin:
             if self.resolver.fits_lost_blade(offset, math.degrees(tf.commands[i]), math.degrees(tf.flow[i])):
                 return FaultEvent.unresolved((FaultType.BLADE_OFF, FaultType.DEFLECTION), event.fin, t,
                                              latched.direction, offset)
         return event
+
+    def _stuck_follows(self, found: tuple[str, float], i: int, tf: Any, roll_residual: float | None) -> bool | None:
+        """The roll-residual test of the current rules' open finding ``found`` (fin, onset) on fin
+        ``i``: True, its residual follows the fin's angle (lost); False, it stays (stuck); None,
+        not known yet. Once known, the verdict holds for that finding."""
+        rec = self._stuck_residual
+        if rec is None or rec[0] != found:
+            rec = self._stuck_residual = [found, ResidualEvidence(self.config.rate_hz, self.resolver.config), None]
+        if rec[2] is None and roll_residual is not None:
+            if self.resolver.held_still(i):
+                rec[1].update(math.degrees(float(tf.commands[i] + tf.flow[i])), roll_residual)
+            rec[2] = rec[1].follows()
+        return rec[2]
 
     def _publish(self, t: float, status: Status, fault: FaultEvent | None, stale: tuple[str, ...],
                  values: tuple[np.ndarray, np.ndarray] | None) -> Diagnosis:

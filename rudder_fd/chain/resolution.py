@@ -34,8 +34,8 @@ Evidence that settles it, as it arrives:
 * the roll residual, whether or not the autopilot holds roll: the predictor, trained on
   healthy flight, credits every fin with the lift its command gives it. A stuck offset then
   leaves a residual that stays while the fin's angle swings (waves, the autopilot's hunting),
-  a lost blade one that follows the angle, as the lift it is missing does (:meth:`TypeResolver.
-  _residual_follows`): the residual is regressed on the fin's angle of attack (command plus
+  a lost blade one that follows the angle, as the lift it is missing does
+  (:class:`ResidualEvidence`): the residual is regressed on the fin's angle of attack (command plus
   inflow), both high-passed to keep the predictor's slow drift out, and the slope compared
   with the one a lost blade would give, ``mean residual / mean angle``.
 
@@ -82,7 +82,7 @@ class ResolutionConfig:
         decides; the standard error counts one independent sample per ``settle_s``. Where the
         inflow swings against the command the angle hardly moves, and the verdict stays open
     residual_highpass_s, residual_span_s, stay_sigmas, min_attack_deg : the roll-residual test
-        (:meth:`TypeResolver._residual_follows`). Over the last ``residual_span_s`` of ticks
+        (:class:`ResidualEvidence`). Over the last ``residual_span_s`` of ticks
         since the decision where the fin's command held still, the roll residual and the
         fin's angle, each less its mean over the ``residual_highpass_s`` before, are regressed
         through the origin; the slope over ``mean residual / mean angle`` (the lost blade's,
@@ -156,8 +156,75 @@ class _Open:
     against: dict[FaultType, int] | None = None   # ticks on end the estimate contradicted each
     ticks: int = 0                   # decide() calls since the decision
     track: deque = field(default_factory=deque)   # (command mean + inflow, offset) pairs since the decision (deg)
-    raw: deque = field(default_factory=deque)     # (angle (deg), roll residual) of the last residual_highpass_s
-    passed: deque = field(default_factory=deque)  # (angle, residual, both less raw's mean) of the last residual_span_s
+    residual: ResidualEvidence | None = None      # the roll-residual test since the decision
+
+
+class ResidualEvidence:
+    """Whether the roll residual follows a fin's angle of attack as a lost blade's does, or stays
+    while the angle swings (a stuck offset): the roll-residual test of
+    :attr:`ResolutionConfig.residual_highpass_s`.
+
+    The predictor, trained on healthy flight, credits the fin with the lift its command gives.
+    A lost blade lacks the lift of its whole angle ``a``: its residual is ``k a``, so over a swing
+    the slope of residual on angle is ``k = mean residual / mean angle``. A stuck offset's blade
+    answers its command as the predictor expects: the residual stays (slope 0). Feed it the
+    ticks where the fin's command held still (:meth:`TypeResolver.held_still`).
+    """
+
+    def __init__(self, rate_hz: float, config: ResolutionConfig | None = None) -> None:
+        self.config = cfg = config if config is not None else ResolutionConfig()
+        self._rate = float(rate_hz)
+        self._settle = max(1, round(cfg.settle_s * rate_hz))
+        self._every = max(1, round(rate_hz))
+        self._raw: deque[tuple[float, float]] = deque(maxlen=max(2, round(cfg.residual_highpass_s * rate_hz)))
+        self._passed: deque[tuple[float, float, float, float]] = deque(
+            maxlen=max(3, round(cfg.residual_span_s * rate_hz)))
+        self._calls = 0
+
+    def reset(self) -> None:
+        self._raw.clear()
+        self._passed.clear()
+        self._calls = 0
+
+    def update(self, angle_deg: float, roll_residual: float) -> None:
+        """One held-still tick: the fin's angle of attack (deg, command plus inflow) and the roll
+        residual (any unit; the predictor's, less its healthy mean)."""
+        if not (math.isfinite(angle_deg) and math.isfinite(roll_residual)):
+            return
+        raw = self._raw
+        raw.append((angle_deg, roll_residual))
+        if len(raw) == raw.maxlen:
+            ma = sum(a for a, _ in raw) / len(raw)
+            my = sum(y for _, y in raw) / len(raw)
+            self._passed.append((angle_deg, roll_residual, angle_deg - ma, roll_residual - my))
+
+    def follows(self) -> bool | None:
+        """True: the residual follows the angle (a lost blade); False: it stays (a stuck offset);
+        None: not known yet. Judged once a second (every ``rate_hz``-th call)."""
+        self._calls += 1
+        if self._calls % self._every:
+            return None
+        cfg = self.config
+        passed = self._passed
+        n = len(passed)
+        if n < max(3, round(cfg.follow_s * self._rate)):
+            return None
+        mean_a = sum(p[0] for p in passed) / n
+        mean_y = sum(p[1] for p in passed) / n
+        sxx = sum(p[2] ** 2 for p in passed)
+        if abs(mean_a) < cfg.min_attack_deg or sxx <= 0.0 or mean_y == 0.0:
+            return None
+        slope = sum(p[2] * p[3] for p in passed) / sxx
+        resid = sum((p[3] - slope * p[2]) ** 2 for p in passed) / (n - 1)
+        independent = max(3.0, n / self._settle)
+        se = math.sqrt(resid / (sxx / n) / (independent - 2))
+        lost = mean_y / mean_a              # the slope of a blade that makes no lift at any angle
+        ratio, ratio_se = slope / lost, se / abs(lost)
+        if ratio - cfg.follow_sigmas * ratio_se > 0.5:
+            return True
+        if ratio + cfg.stay_sigmas * ratio_se < 0.5:
+            return False
+        return None
 
 
 class TypeResolver:
@@ -190,8 +257,6 @@ class TypeResolver:
         self._open: _Open | None = None
         self._flow: list[float] | None = None
         self._roll_residual: float | None = None
-        self._highpass = max(2, round(cfg.residual_highpass_s * rate_hz))
-        self._span = max(3, round(cfg.residual_span_s * rate_hz))
 
     def reset(self) -> None:
         self._commands.clear()
@@ -284,8 +349,8 @@ class TypeResolver:
             op = self._open = _Open(fin, sign, t, offset_deg, command_deg, flow_deg,
                                     self._initial(fin, offset_deg, command_deg, flow_deg, attack_before_deg),
                                     None if offset_deg is None else command_deg + offset_deg, {},
-                                    track=deque(maxlen=self._commands.maxlen), raw=deque(maxlen=self._highpass),
-                                    passed=deque(maxlen=self._span))
+                                    track=deque(maxlen=self._commands.maxlen),
+                                    residual=ResidualEvidence(self._rate, self.config))
         op.ticks += 1
         i = FINS.index(fin)
         still = self.held_still(i)     # not while the command jumps: the estimate lags it
@@ -294,18 +359,12 @@ class TypeResolver:
             op.track.append((sum(recent) / len(recent) + self.steady_flow(fin), offset_deg))
         cands = op.candidates
         if still and self._roll_residual is not None:
-            op.raw.append((command_deg + flow_deg, self._roll_residual))
-            if len(op.raw) == op.raw.maxlen:
-                ma = sum(a for a, _ in op.raw) / len(op.raw)
-                my = sum(y for _, y in op.raw) / len(op.raw)
-                a, y = op.raw[-1]
-                op.passed.append((a, y, a - ma, y - my))
+            op.residual.update(command_deg + flow_deg, self._roll_residual)
         if len(cands) > 1:
             if self.has_current and blade_loaded:
                 cands.discard(FaultType.BLADE_OFF)
-            if (FaultType.JAM not in cands and FaultType.BLADE_OFF in cands
-                    and op.ticks % max(1, round(self._rate)) == 0):
-                follows = self._residual_follows(op)
+            if FaultType.JAM not in cands and FaultType.BLADE_OFF in cands:
+                follows = op.residual.follows()
                 if follows is not None:
                     self._settle_on(cands, stays=not follows)
             if self.offset_follows_motion and offset_deg is not None:
@@ -363,32 +422,6 @@ class TypeResolver:
         if slope + cfg.follow_sigmas * se < -0.5:
             return True
         if slope - cfg.follow_sigmas * se > -0.5:
-            return False
-        return None
-
-    def _residual_follows(self, op: _Open) -> bool | None:
-        """True: the roll residual follows the fin's angle of attack as a lost blade's does; False:
-        it stays while the angle swings (a stuck offset); None: not known yet (see
-        :attr:`ResolutionConfig.residual_highpass_s`)."""
-        cfg = self.config
-        passed = op.passed
-        n = len(passed)
-        if n < max(3, round(cfg.follow_s * self._rate)):
-            return None
-        mean_a = sum(p[0] for p in passed) / n
-        mean_y = sum(p[1] for p in passed) / n
-        sxx = sum(p[2] ** 2 for p in passed)
-        if abs(mean_a) < cfg.min_attack_deg or sxx <= 0.0 or mean_y == 0.0:
-            return None
-        slope = sum(p[2] * p[3] for p in passed) / sxx
-        resid = sum((p[3] - slope * p[2]) ** 2 for p in passed) / (n - 1)
-        independent = max(3.0, n / self._settle)
-        se = math.sqrt(resid / (sxx / n) / (independent - 2))
-        lost = mean_y / mean_a              # the slope of a blade that makes no lift at any angle
-        ratio, ratio_se = slope / lost, se / abs(lost)
-        if ratio - cfg.follow_sigmas * ratio_se > 0.5:
-            return True
-        if ratio + cfg.stay_sigmas * ratio_se < 0.5:
             return False
         return None
 

@@ -555,3 +555,42 @@ def test_an_unresolved_lost_blade_finding_resolves_once_its_command_moves_on(tra
     assert all(e.offset_deg_est == pytest.approx(-20.0) for e in open_)      # where it was found
     assert open_[0].t_detect_s < 16.0
     assert events[-1] is not None and events[-1].type is FaultType.BLADE_OFF and events[-1].fin == 'starboard'
+
+
+def test_the_current_rules_open_finding_is_settled_by_the_roll_residual(trained):
+    """The current rules find starboard's blade unloaded at a 5 deg command swinging +-1 deg (a
+    span too short for them: lost, or stuck at zero lift). The roll residual settles it: one
+    that follows the fin's angle is a lost blade, one that stays while the angle swings a blade
+    stuck where the finding put it (-5 deg: down); without a residual the finding stays open."""
+    import math
+    from types import SimpleNamespace
+
+    from rudder_fd.faults import FaultType
+    from rudder_fd.fins import direction_of
+
+    rng = np.random.default_rng(5)
+    outcome = {}
+    for case in ('follows', 'stays', 'none'):
+        mon = _monitor(trained)
+        idle = np.array(mon._current._idle)
+        events = []
+        for k in range(700):
+            t = 0.1 * k
+            starboard = 5.0 + math.sin(2 * math.pi * t / 7.0)
+            tf = SimpleNamespace(commands=np.radians([0.0, 0.0, 0.0, starboard]), flow=np.zeros(4),
+                                 currents=idle.copy(), speed=2.0)
+            mon.resolver.observe(tuple(np.degrees(tf.commands)), (0.0,) * 4)
+            roll = {'follows': 0.0027 * starboard, 'stays': 0.0135, 'none': None}[case]
+            if roll is not None:
+                roll += rng.normal(0.0, 5e-4)
+            ev = mon._current_event(t, tf, roll)
+            mon.latch.update(t, ev, judged=True)
+            events.append(ev)
+        first = next(e for e in events if e is not None)
+        assert first.type is None and first.fin == 'starboard'
+        outcome[case] = events[-1]
+    assert outcome['none'].type is None
+    assert outcome['follows'].type is FaultType.BLADE_OFF and outcome['follows'].fin == 'starboard'
+    stuck = outcome['stays']
+    assert stuck.type is FaultType.DEFLECTION and stuck.fin == 'starboard'
+    assert stuck.direction == direction_of('starboard', -1) and stuck.offset_deg_est == pytest.approx(-5.0, abs=1.1)

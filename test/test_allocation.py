@@ -349,6 +349,34 @@ def test_an_alarm_held_up_by_a_saturated_turn_is_decided_on_the_trim_before_it()
     np.testing.assert_allclose(iso._base, base, atol=np.radians(0.1))
 
 
+@pytest.mark.parametrize('speed_after', [2.0, 1.5])
+def test_the_elevator_trim_a_slower_vehicle_needs_is_no_compensation(speed_after):
+    """Roll free: the bottom fin sticks 6 deg to starboard while the vehicle slows from 2.0 to
+    1.5 m/s. The elevators' trim, which holds depth against a hydrostatic moment, grows as
+    ``1 / V^2`` (5.5 -> 9.8 deg): more than the rudders' answer to the offset, and along an
+    elevator's pattern of the same roll sign. It is the trim at the new speed, not a port
+    elevator's compensation: the bottom fin is named."""
+    from rudder_fd.chain.isolation import estimate_offset_deg
+
+    alloc = fit_allocation(_commands(np.linalg.pinv(moment_basis(D))), D, controls_roll=False)
+    iso = Isolator(VEHICLE, alloc, 10.0, IsolationConfig())
+    rng = np.random.default_rng(11)
+    base = np.radians([0.3, 0.3, 5.5, 5.5])
+    for _ in range(200):
+        iso.observe(np.zeros(4), 0.0, 2.0, base + rng.normal(0, 0.002, 4), 0.0)
+    trim = base.copy()
+    trim[2:] *= (2.0 / speed_after) ** 2
+    answered = trim + np.radians(6.0) * alloc.compensation()[:, FINS.index('bottom')]
+    roll_res = 1e-3 * 6.0 / estimate_offset_deg(1e-3, speed_after, 'bottom', VEHICLE)
+    z = np.array([0.5, 4.0, 0.0, 3.0])
+    found = None
+    for _ in range(40):
+        iso.observe(z, roll_res, speed_after, answered + rng.normal(0, 0.002, 4), roll_res)
+        found = found or iso.isolate()
+    assert found is not None and (found.fin, found.sign) == ('bottom', 1)
+    assert found.offset_deg == pytest.approx(6.0, abs=0.5)
+
+
 def test_an_open_decision_held_up_only_by_the_slow_alarm_starts_over_before_its_window():
     """The CUSUM started a decision on the short gap and dropped; the slow alarm holds it: it
     starts over with the baseline before the slow alarm's window, and no angle "before"."""

@@ -344,11 +344,15 @@ class Isolator:
         self._speed: deque[float] = deque(maxlen=n)
         self._cmd: deque[np.ndarray] = deque(maxlen=max(n + 1, round(cfg.baseline_span_s * rate_hz)))
         self._roll_angle: deque[float] = deque(maxlen=self._cmd.maxlen)
+        self._speed_hist: deque[float] = deque(maxlen=self._cmd.maxlen)
         self._z_roll: deque[float] = deque(maxlen=self._cmd.maxlen)    # normalized roll residual
         self._flow: deque[np.ndarray] = deque(maxlen=self._cmd.maxlen)
         self._segment: deque[int] = deque(maxlen=self._cmd.maxlen)   # series number of each tick (suspend)
         self._series = 0
         self._roll_row = allocation.basis[0] / max(float(np.linalg.norm(allocation.basis[0])), 1e-12)
+        self._pitch_row = np.asarray(allocation.basis[1], dtype=float)
+        self._demand_of = np.linalg.pinv(np.asarray(allocation.basis, dtype=float).T)   # (3, 4): commands -> demand
+        self._max_rad = math.radians(vehicle.fins.max_deg)
         self._gap = round(cfg.baseline_gap_s * rate_hz)
         self._rate_hz = float(rate_hz)
         self._base_n = max(1, round(cfg.baseline_window_s * rate_hz))
@@ -366,6 +370,7 @@ class Isolator:
         self._cmd.clear()
         self._flow.clear()
         self._roll_angle.clear()
+        self._speed_hist.clear()
         self._z_roll.clear()
         self._segment.clear()
         self.suspend()
@@ -388,6 +393,7 @@ class Isolator:
         self._ramping: frozenset[str] | None = None
         self._base: np.ndarray | None = None
         self._base_attack: np.ndarray | None = None
+        self._base_speed = math.nan   # mean speed over the baseline window (m/s)
         self._long_gap = False
         self._base_roll = (math.nan, math.nan, math.nan)
         self._base_z_roll = 0.0     # mean normalized roll residual over the baseline window
@@ -413,6 +419,7 @@ class Isolator:
         self._speed.append(speed)
         self._cmd.append(commands)
         self._roll_angle.append(roll)
+        self._speed_hist.append(speed)
         self._flow.append(np.zeros(len(FINS)) if flow is None else flow)
         self._segment.append(self._series)
         if float(np.max(np.abs(commands))) >= self._saturated_rad:
@@ -565,6 +572,7 @@ class Isolator:
                 demand = window @ self._roll_row
                 self._base_roll = (float(np.mean(angles)), float(np.std(angles)), float(np.std(demand)))
                 self._base_z_roll = float(np.mean(np.array(self._z_roll)[end - self._base_n:end]))
+                self._base_speed = float(np.mean(np.array(self._speed_hist)[end - self._base_n:end]))
                 base = np.mean(window, axis=0)
                 self._base_attack = base + np.mean(np.array(self._flow)[end - self._base_n:end], axis=0)
                 return base
@@ -583,6 +591,7 @@ class Isolator:
                 np.ptp(window, axis=0) <= self._steady_rad):
             return
         self._base = np.mean(window, axis=0)
+        self._base_speed = float(np.mean(list(self._speed_hist)[end - self._dated_n:end]))
         flow = np.array(list(self._flow)[end - self._dated_n:end])
         self._base_attack = self._base + np.mean(flow, axis=0)
 
@@ -601,7 +610,7 @@ class Isolator:
         mean0, roll_sd, demand_sd = self._base_roll
         floor_roll, floor_demand = math.radians(0.05), math.radians(0.05)      # AHRS / command resolution
         k_angle = (roll_now - mean0) / max(roll_sd, floor_roll)
-        k_demand = -(demand_now - float(self._base @ self._roll_row)) / max(demand_sd, floor_demand)
+        k_demand = -(demand_now - float(self._trim() @ self._roll_row)) / max(demand_sd, floor_demand)
         score = k_angle + k_demand
         if abs(score) < 2.0 * self.config.significance:
             return 0
@@ -640,7 +649,28 @@ class Isolator:
 
     def _change(self) -> np.ndarray:
         """Mean command of the decision window minus the baseline, (4,) rad (a baseline is set)."""
-        return np.mean(self._recent(), axis=0) - self._base
+        return np.mean(self._recent(), axis=0) - self._trim()
+
+    def _trim(self) -> np.ndarray:
+        """The baseline commands as the trim the autopilot needs at the decision window's speed, (4,) rad.
+
+        The pitch trim holds depth against the hydrostatic moment and force (weight and buoyancy,
+        centre of gravity off the centre of buoyancy), which do not change with speed, while a
+        fin's lift grows as ``V^2 delta``: the pitch part of the trim (its pitch demand, along the
+        allocation's pitch row) scales with ``(V_before / V_now)^2``. A fault struck before a turn
+        that slows the vehicle otherwise leaves an elevator change that looks like a
+        compensation. The roll and yaw parts answer propeller torque and flow asymmetries,
+        which grow with ``V^2`` as the lift does: they stay. Unscaled where either speed is
+        unknown or not positive; held within the fin limit.
+        """
+        base = self._base
+        v_now = float(np.mean(self._speed)) if self._speed else math.nan
+        v_base = self._base_speed
+        if not (math.isfinite(v_now) and math.isfinite(v_base) and v_now > 0 and v_base > 0):
+            return base
+        pitch = float(self._demand_of[1] @ base)
+        scaled = base + ((v_base / v_now) ** 2 - 1.0) * pitch * self._pitch_row
+        return np.clip(scaled, -self._max_rad, self._max_rad)
 
     def _steady(self) -> bool:
         """No fin's command spans more than ``steady_deg`` over the decision window, once the
@@ -656,7 +686,7 @@ class Isolator:
             return True
         if self._base is None:
             return False
-        change = recent - self._base
+        change = recent - self._trim()
         ramping = set()
         for i, fin in enumerate(FINS):
             pattern = self.compensation[:, i]

@@ -445,15 +445,15 @@ class Monitor:
             return
         measured, predicted, residual, threshold = self.engine.push(tf)
         warm = self.front.warm and self.engine.ready
-        roll = float(residual[I_ROLL] - self._mean[I_ROLL]) if warm else None
+        centred = residual - self._mean
+        roll = float(centred[I_ROLL]) if warm else None
         current_event = self._current_event(frame.t, tf, roll) if self._current is not None else None
         alarm = (False,) * 4
         deflection: FaultEvent | None = None
         if warm:
-            centred = residual - self._mean
             z = centred / threshold
-            self.isolator.observe(z, float(centred[I_ROLL]), tf.speed, tf.commands, float(tf.y[1]), tf.flow)
-            self.resolver.observe(degrees4(tf.commands), degrees4(tf.flow), float(centred[I_ROLL]))
+            self.isolator.observe(z, roll, tf.speed, tf.commands, float(tf.y[1]), tf.flow)
+            self.resolver.observe(degrees4(tf.commands), degrees4(tf.flow), roll)
             alarm = self.alarm.update(z)
             if any(alarm[i] for i in DEFLECTION_CHANNELS):
                 found = self.isolator.isolate(self.alarm.fault_window_s(), self.alarm.change_s())

@@ -181,11 +181,6 @@ class ResidualEvidence:
             maxlen=max(3, round(cfg.residual_span_s * rate_hz)))
         self._calls = 0
 
-    def reset(self) -> None:
-        self._raw.clear()
-        self._passed.clear()
-        self._calls = 0
-
     def update(self, angle_deg: float, roll_residual: float) -> None:
         """One held-still tick: the fin's angle of attack (deg, command plus inflow) and the roll
         residual (any unit; the predictor's, less its healthy mean)."""

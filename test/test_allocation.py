@@ -118,6 +118,18 @@ def test_the_predictor_sees_the_commands_without_their_roll_part_where_roll_is_h
     np.testing.assert_allclose(seg.kappa, np.array([r.kappa for r in rows[True]]), rtol=1e-12, atol=1e-15)
 
 
+def _roll_free_at_trim(seed: int, ticks: int):
+    """A roll-free minimum-norm allocation and an isolator fed ``ticks`` of healthy trim at 2 m/s
+    (rudders 0.3 deg, elevators 5.5 deg): (allocation, isolator, rng, trim commands)."""
+    alloc = fit_allocation(_commands(np.linalg.pinv(moment_basis(D))), D, controls_roll=False)
+    iso = Isolator(VEHICLE, alloc, 10.0, IsolationConfig())
+    rng = np.random.default_rng(seed)
+    base = np.radians([0.3, 0.3, 5.5, 5.5])
+    for _ in range(ticks):
+        iso.observe(np.zeros(4), 0.0, 2.0, base + rng.normal(0, 0.002, 4), 0.0)
+    return alloc, iso, rng, base
+
+
 @pytest.mark.parametrize('amplitude_deg, expect', [(25.8, None), (8.0, ('bottom', 1))])
 def test_a_fin_whose_pattern_does_not_explain_the_command_change_is_not_named(amplitude_deg, expect):
     """Roll free: the rudders' common-mode change is a bottom-fin pattern; where it is too large
@@ -125,12 +137,7 @@ def test_a_fin_whose_pattern_does_not_explain_the_command_change_is_not_named(am
     no fin is named, not an elevator whose pattern explains none of it."""
     from rudder_fd.chain.isolation import estimate_offset_deg
 
-    alloc = fit_allocation(_commands(np.linalg.pinv(moment_basis(D))), D, controls_roll=False)
-    iso = Isolator(VEHICLE, alloc, 10.0, IsolationConfig())
-    rng = np.random.default_rng(7)
-    base = np.radians([0.3, 0.3, 5.5, 5.5])
-    for _ in range(120):
-        iso.observe(np.zeros(4), 0.0, 2.0, base + rng.normal(0, 0.002, 4), 0.0)
+    alloc, iso, rng, base = _roll_free_at_trim(seed=7, ticks=120)
     roll_res = 1e-3 * 6.0 / estimate_offset_deg(1e-3, 2.0, 'bottom', VEHICLE)   # the bottom fin's 6 deg offset
     pattern = alloc.compensation()[:, FINS.index('bottom')]
     answered = base + np.radians(amplitude_deg) * pattern
@@ -358,12 +365,7 @@ def test_the_elevator_trim_a_slower_vehicle_needs_is_no_compensation(speed_after
     elevator's compensation: the bottom fin is named."""
     from rudder_fd.chain.isolation import estimate_offset_deg
 
-    alloc = fit_allocation(_commands(np.linalg.pinv(moment_basis(D))), D, controls_roll=False)
-    iso = Isolator(VEHICLE, alloc, 10.0, IsolationConfig())
-    rng = np.random.default_rng(11)
-    base = np.radians([0.3, 0.3, 5.5, 5.5])
-    for _ in range(200):
-        iso.observe(np.zeros(4), 0.0, 2.0, base + rng.normal(0, 0.002, 4), 0.0)
+    alloc, iso, rng, base = _roll_free_at_trim(seed=11, ticks=200)
     trim = base.copy()
     trim[2:] *= (2.0 / speed_after) ** 2
     answered = trim + np.radians(6.0) * alloc.compensation()[:, FINS.index('bottom')]

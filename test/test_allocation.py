@@ -423,6 +423,41 @@ def test_an_alarm_without_a_trim_before_it_names_no_fin():
     assert out is not None and out.fin == 'bottom'
 
 
+
+@pytest.mark.parametrize('offset_deg', (0.0, 8.0))
+def test_a_vehicle_that_never_holds_still_is_compared_with_its_running_trim(offset_deg):
+    """Roll free, setpoints streamed every 3 s: each kicks the rudders 10 deg for half a second,
+    so no 4 s window of the command history is quasi-steady and there is no steady trim to
+    compare with. The mean over the last ``running_window_s`` before the alarm stands in for it
+    (the kicks average out): an 8 deg bottom-fin offset is named from the compensation it
+    leaves between the kicks; the same roll residual with no compensation behind it names no fin."""
+    from rudder_fd.chain.isolation import estimate_offset_deg
+
+    alloc = fit_allocation(_commands(np.linalg.pinv(moment_basis(D))), D, controls_roll=False)
+    iso = Isolator(VEHICLE, alloc, 10.0, IsolationConfig())
+    rng = np.random.default_rng(12)
+    trim = np.radians([0.3, 0.3, 5.5, 5.5])
+    kick = np.radians([10.0, 10.0, 0.0, 0.0])
+    roll_res = 1e-3 * 8.0 / abs(estimate_offset_deg(1e-3, 2.0, 'bottom', VEHICLE))
+    sign = 1 if estimate_offset_deg(roll_res, 2.0, 'bottom', VEHICLE) > 0 else -1
+    answer = sign * np.radians(offset_deg) * alloc.compensation()[:, FINS.index('bottom')]
+    z = np.array([0.5, 4.0, 0.0, 1.5])
+
+    def cmd(k, after):
+        return trim + (answer if after else 0.0) + (kick if k % 30 < 5 else 0.0) + rng.normal(0, 0.002, 4)
+
+    for k in range(600):                                     # 60 s of streamed setpoints
+        iso.observe(np.zeros(4), 0.0, 2.0, cmd(k, False), 0.0)
+    for k in range(600, 630):                                # the fault, before the alarm
+        iso.observe(np.zeros(4), roll_res, 2.0, cmd(k, True), roll_res)
+    out = None
+    for k in range(630, 730):
+        iso.observe(z, roll_res, 2.0, cmd(k, True), roll_res)
+        out = out or iso.isolate(None)
+    assert iso._running
+    assert (out and (out.fin, out.sign)) == (('bottom', sign) if offset_deg else None)
+
+
 @pytest.mark.parametrize('fin', FINS)
 @pytest.mark.parametrize('sign', (1, -1))
 def test_the_autopilot_winding_up_its_answer_to_an_offset_does_not_hold_the_decision(fin, sign):

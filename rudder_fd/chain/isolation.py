@@ -199,6 +199,14 @@ class IsolationConfig:
     baseline_window_s : the baseline is the mean command over the latest quasi-steady window
         of this length (no fin spanning more than twice ``steady_deg``) ending at least
         ``baseline_gap_s`` before the alarm: the trim before the fault, not a manoeuvre (s)
+    running_window_s : where the command history holds no such quasi-steady window (a vehicle that
+        manoeuvres without pause: weaving, setpoints streamed every few seconds), the baseline is
+        each fin's median command over this longer window, ending where the quasi-steady one
+        would: the trim the autopilot returns to between its manoeuvres (a brief kick leaves the
+        median; a swing about the trim averages out over several of its periods). The fins'
+        spread there stands in for the manoeuvre's noise; the decision window must then hold
+        still as it is (no compensation wind-up is told from a manoeuvre's), and no dated
+        window replaces it (no instant of a manoeuvre is a trim) (s)
     baseline_gap_s : the baseline ends this long before the alarm, before the fault acted, or
         where the change the alarm dates began if that is earlier (:meth:`Isolator.isolate`'s
         ``change_s``) (s)
@@ -252,6 +260,7 @@ class IsolationConfig:
     window_s: float = 1.5
     baseline_span_s: float = 60.0
     baseline_window_s: float = 4.0
+    running_window_s: float = 30.0
     baseline_gap_s: float = 2.0
     dated_window_s: float = 1.0
     dated_margin_s: float = 0.5
@@ -266,14 +275,16 @@ class IsolationConfig:
     ramp_share: float = 0.8
 
     def __post_init__(self) -> None:
-        for name in ('window_s', 'baseline_span_s', 'baseline_window_s', 'baseline_gap_s', 'dated_window_s',
+        for name in ('window_s', 'baseline_span_s', 'baseline_window_s', 'running_window_s', 'baseline_gap_s',
+                     'dated_window_s',
                      'decide_within_s',
                      'significance',
                      'saturation_margin_deg', 'saturation_settle_s', 'steady_deg'):
             if not getattr(self, name) > 0:
                 raise ValueError(f'IsolationConfig.{name} must be > 0, got {getattr(self, name)}')
-        if not self.baseline_span_s > self.baseline_gap_s + self.baseline_window_s:
-            raise ValueError('IsolationConfig: baseline_span_s must exceed baseline_gap_s + baseline_window_s')
+        if not self.baseline_span_s > self.baseline_gap_s + max(self.baseline_window_s, self.running_window_s):
+            raise ValueError('IsolationConfig: baseline_span_s must exceed baseline_gap_s + baseline_window_s '
+                             'and baseline_gap_s + running_window_s')
         if not 0 <= self.dated_margin_s:
             raise ValueError(f'IsolationConfig.dated_margin_s must be >= 0, got {self.dated_margin_s}')
         if not 0 <= self.min_offset_deg:
@@ -341,7 +352,6 @@ class Isolator:
         n = max(1, round(cfg.window_s * rate_hz))
         self._z: deque[np.ndarray] = deque(maxlen=n)
         self._roll: deque[float] = deque(maxlen=n)
-        self._speed: deque[float] = deque(maxlen=n)
         self._cmd: deque[np.ndarray] = deque(maxlen=max(n + 1, round(cfg.baseline_span_s * rate_hz)))
         self._roll_angle: deque[float] = deque(maxlen=self._cmd.maxlen)
         self._speed_hist: deque[float] = deque(maxlen=self._cmd.maxlen)
@@ -356,6 +366,7 @@ class Isolator:
         self._gap = round(cfg.baseline_gap_s * rate_hz)
         self._rate_hz = float(rate_hz)
         self._base_n = max(1, round(cfg.baseline_window_s * rate_hz))
+        self._running_n = max(self._base_n, round(cfg.running_window_s * rate_hz))
         self._dated_n = max(1, round(cfg.dated_window_s * rate_hz))
         self._dated_margin = round(cfg.dated_margin_s * rate_hz)
         self._max_ticks = max(n + 1, round(cfg.decide_within_s * rate_hz))
@@ -382,7 +393,6 @@ class Isolator:
         self.release()
         self._z.clear()
         self._roll.clear()
-        self._speed.clear()
         self._series += 1
 
     def release(self) -> None:
@@ -395,6 +405,7 @@ class Isolator:
         self._base_attack: np.ndarray | None = None
         self._base_speed = math.nan   # mean speed over the baseline window (m/s)
         self._long_gap = False
+        self._running = False     # the baseline is the running mean of a manoeuvring vehicle (no steady window)
         self._base_roll = (math.nan, math.nan, math.nan)
         self._base_z_roll = 0.0     # mean normalized roll residual over the baseline window
         self._fresh = False       # a decision started over within one alarm: the change it dated is spent
@@ -416,7 +427,6 @@ class Isolator:
         self._z.append(z)
         self._z_roll.append(float(z[I_ROLL]))
         self._roll.append(roll_residual)
-        self._speed.append(speed)
         self._cmd.append(commands)
         self._roll_angle.append(roll)
         self._speed_hist.append(speed)
@@ -430,7 +440,7 @@ class Isolator:
     def _roll_balance(self, fin: str) -> float | None:
         """:func:`estimate_offset_deg` over the window, or None where it cannot say: lift unknown, or
         the vehicle not moving through the water (a DVL reading 0 m/s: no fin makes lift)."""
-        speed = float(np.mean(self._speed))
+        speed = self._window_speed()
         if not (math.isfinite(speed) and speed > 0.0):
             return None
         return estimate_offset_deg(float(np.mean(self._roll)), speed, fin, self.vehicle)
@@ -490,7 +500,7 @@ class Isolator:
                 back = 0 if change_s is None or self._fresh else round(change_s * self._rate_hz)
                 gap = max(self._gap, min(back, self._cmd.maxlen - self._base_n))
             self._base = self._baseline(gap)
-            if back > 0 and self._base is not None:
+            if back > 0 and self._base is not None and not self._running:
                 self._dated_baseline(back + self._dated_margin)
         self._ticks += 1
         if self._ticks - self._gated > self._max_ticks:
@@ -561,23 +571,36 @@ class Isolator:
         ``significance``).
         """
         cmds = np.array(self._cmd)
-        rolls = np.array(self._roll_angle)
         segment = np.array(self._segment)
         end = len(cmds) - gap
         limit = 2.0 * self._steady_rad
         while end - self._base_n >= 0:
             window = cmds[end - self._base_n:end]
             if segment[end - self._base_n] == segment[end - 1] and np.all(np.ptp(window, axis=0) <= limit):
-                angles = rolls[end - self._base_n:end]
-                demand = window @ self._roll_row
-                self._base_roll = (float(np.mean(angles)), float(np.std(angles)), float(np.std(demand)))
-                self._base_z_roll = float(np.mean(np.array(self._z_roll)[end - self._base_n:end]))
-                self._base_speed = float(np.mean(np.array(self._speed_hist)[end - self._base_n:end]))
-                base = np.mean(window, axis=0)
-                self._base_attack = base + np.mean(np.array(self._flow)[end - self._base_n:end], axis=0)
-                return base
+                return self._set_baseline(slice(end - self._base_n, end))
             end -= max(1, self._base_n // 4)
+        end = len(cmds) - gap
+        start = end - self._running_n
+        if start >= 0 and segment[start] == segment[end - 1]:
+            self._running = True
+            self._set_baseline(slice(start, end))
+            self._base = np.median(cmds[start:end], axis=0)
+            self._base_attack = self._base + np.median(np.array(self._flow)[start:end], axis=0)
+            return self._base
         return None
+
+    def _set_baseline(self, ticks: slice) -> np.ndarray:
+        """Take the histories' window ``ticks`` as the baseline: its mean command (returned), roll
+        angle (mean and spread), roll-demand spread, mean normalized roll residual, speed and angles of attack."""
+        window = np.array(self._cmd)[ticks]
+        angles = np.array(self._roll_angle)[ticks]
+        demand = window @ self._roll_row
+        self._base_roll = (float(np.mean(angles)), float(np.std(angles)), float(np.std(demand)))
+        self._base_z_roll = float(np.mean(np.array(self._z_roll)[ticks]))
+        self._base_speed = float(np.mean(np.array(self._speed_hist)[ticks]))
+        base = np.mean(window, axis=0)
+        self._base_attack = base + np.mean(np.array(self._flow)[ticks], axis=0)
+        return base
 
     def _dated_baseline(self, gap: int) -> None:
         """Replace the command baseline (and the angles of attack before) with the mean over the
@@ -643,6 +666,12 @@ class Isolator:
         rest = change - amplitude * sign * self.compensation[:, FINS.index(fin)]
         return total <= 0 or 1.0 - float(rest @ rest) / total >= share
 
+    def _window_speed(self) -> float:
+        """Mean speed over the decision window (m/s; NaN before any tick of this series)."""
+        if not self._z:
+            return math.nan
+        return float(np.mean(list(self._speed_hist)[-len(self._z):]))
+
     def _recent(self) -> np.ndarray:
         """The commands of the decision window, (n, 4) rad."""
         return np.array(list(self._cmd)[-self._z.maxlen:])
@@ -664,7 +693,7 @@ class Isolator:
         unknown or not positive; held within the fin limit.
         """
         base = self._base
-        v_now = float(np.mean(self._speed)) if self._speed else math.nan
+        v_now = self._window_speed()
         v_base = self._base_speed
         if not (math.isfinite(v_now) and math.isfinite(v_base) and v_now > 0 and v_base > 0):
             return base
@@ -678,13 +707,16 @@ class Isolator:
         taken out: the autopilot winding up its answer to an offset moves the commands along
         that pattern for seconds, and a large fault's answer spans more than ``steady_deg``.
 
+        Against a running baseline (``running_window_s``) the commands must hold still as they
+        are: a manoeuvre's kick along a fin's pattern is not that fin's answer.
+
         Sets :attr:`_ramping`: None where the commands held still as they are, else the fins
         along whose pattern they moved (empty: not steady)."""
         recent = self._recent()
         self._ramping = None
         if np.all(np.ptp(recent, axis=0) <= self._steady_rad):
             return True
-        if self._base is None:
+        if self._base is None or self._running:
             return False
         change = recent - self._trim()
         ramping = set()

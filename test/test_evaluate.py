@@ -165,23 +165,22 @@ def test_the_spent_locked_families_fly_their_shapes():
         assert all(abs(b - a) <= 12.05 for a, b in zip(depths, depths[1:]))
 
 
-def test_the_locked_families_fly_their_shapes():
-    """Eight: circles of 12 waypoints at one radius (60-200 m) and depth, touching at the
+def test_the_sixth_locked_sets_families_fly_their_shapes():
+    """The development families dev_eight, dev_spiral and dev_weave (the sixth locked set's). Eight: circles of 12 waypoints at one radius (60-200 m) and depth, touching at the
     crossing and flown opposite ways round, transits of 200-500 m, route for the whole run;
     spiral: out from 40 m to 250-400 m and back, gliding in depth within 4-50 m; weave:
     setpoints every 5 s, heading steps no larger than the steepest swing's (45 deg in 30 s),
     depths within 4-50 m, speeds within
-    1.5-2.5 m/s. The first locked runs are valid scenarios on every variant."""
+    1.5-2.5 m/s."""
     import math
 
     from rudder_fd.evaluation import suite
-    from rudder_fd.evaluation.runner import run_scenario
 
     def route(pts):
         return [math.dist((a['north_m'], a['east_m']), (b['north_m'], b['east_m'])) for a, b in zip(pts, pts[1:])]
 
     for seed in range(5):
-        mission, env = suite.LOCKED_FAMILIES['locked6_eight'](np.random.default_rng([seed, 7]), 1800.0)
+        mission, env = suite.DEV_FAMILIES['dev_eight'](np.random.default_rng([seed, 7]), 1800.0)
         pts = mission['waypoints']
         assert env['current']['speed_mps'] <= 0.5 and env['waves']['significant_height_m'] <= 2.5
         assert sum(route(pts)) >= (mission['speed_mps'] + 0.5) * 1800.0
@@ -199,13 +198,13 @@ def test_the_locked_families_fly_their_shapes():
         hops = [d for d in route(pts) if d > 2 * 200 * math.sin(math.pi / 12) + 0.5]
         assert all(199.8 <= d <= 500.2 for d in hops)
 
-        mission, _ = suite.LOCKED_FAMILIES['locked6_spiral'](np.random.default_rng([seed, 7]), 1800.0)
+        mission, _ = suite.DEV_FAMILIES['dev_spiral'](np.random.default_rng([seed, 7]), 1800.0)
         pts = mission['waypoints']
         depths = [p['depth_m'] for p in pts]
         assert all(4 <= d <= 50 for d in depths) and all(abs(b - a) <= 3.0 for a, b in zip(depths, depths[1:]))
         assert sum(route(pts)) >= (mission['speed_mps'] + 0.5) * 1800.0
 
-        mission, _ = suite.LOCKED_FAMILIES['locked6_weave'](np.random.default_rng([seed, 7]), 1800.0)
+        mission, _ = suite.DEV_FAMILIES['dev_weave'](np.random.default_rng([seed, 7]), 1800.0)
         sched = mission['schedule']
         assert [p['t_s'] for p in sched[:3]] == [0.0, 5.0, 10.0]
         speeds = [p['speed_mps'] for p in sched if 'speed_mps' in p]
@@ -214,6 +213,47 @@ def test_the_locked_families_fly_their_shapes():
         assert all(1.5 <= v <= 2.5 for v in speeds) and len(speeds) >= 3
         assert all(4 <= d <= 50 for d in depths) and max(steps) <= 2 * math.pi * 45 / 30 * 5 + 0.3 * 5 + 0.2
 
+
+def test_the_locked_families_fly_their_shapes():
+    """Pursuit: setpoints every 2 s, depths within 4-50 m, new speeds within 1.5-2.5 m/s; sawtooth:
+    the depth ramped at most 0.4 m/s between turn points in 4-15 m and 25-50 m, course changes of
+    20-120 deg; S-turns: the heading ramped at 2-8 deg/s, alternating turn directions. The first
+    locked runs are valid scenarios on every variant."""
+    from rudder_fd.evaluation import suite
+    from rudder_fd.evaluation.runner import run_scenario
+
+    def steps(sched, key):
+        vals = [(p['t_s'], p[key]) for p in sched if key in p]
+        return [((b - a + 180) % 360 - 180 if key == 'heading_deg' else b - a, tb - ta)
+                for (ta, a), (tb, b) in zip(vals, vals[1:])]
+
+    for seed in range(5):
+        rng = np.random.default_rng([seed, 7])
+        mission, env = suite.LOCKED_FAMILIES['locked7_pursuit'](rng, 1800.0)
+        sched = mission['schedule']
+        assert env['current']['speed_mps'] <= 0.5 and env['waves']['significant_height_m'] <= 2.5
+        assert [p['t_s'] for p in sched[:3]] == [0.0, 2.0, 4.0]
+        assert all(4 <= p['depth_m'] <= 50 for p in sched)
+        speeds = [p['speed_mps'] for p in sched if 'speed_mps' in p]
+        assert all(1.5 <= v <= 2.5 for v in speeds) and len(speeds) >= 3
+
+        mission, _ = suite.LOCKED_FAMILIES['locked7_sawtooth'](np.random.default_rng([seed, 7]), 1800.0)
+        sched = mission['schedule']
+        assert all(abs(d) <= 0.4 + 0.051 and dt == 1.0 for d, dt in steps(sched, "depth_m"))
+        depths = np.array([p['depth_m'] for p in sched])
+        turns = depths[1:-1][(np.diff(depths)[:-1] * np.diff(depths)[1:]) < 0]
+        assert len(turns) >= 2 and all(4 <= d <= 15.05 or 24.95 <= d <= 50 for d in turns)
+        course = [abs(d) for d, _ in steps(sched, 'heading_deg')]
+        assert course and all(19.9 <= d <= 120.1 for d in course)
+
+        mission, _ = suite.LOCKED_FAMILIES['locked7_sturn'](np.random.default_rng([seed, 7]), 1800.0)
+        sched = mission['schedule']
+        turn = steps(sched, 'heading_deg')
+        ramps = [d for d, dt in turn if dt == 1.0]
+        assert ramps and all(abs(d) <= 8.05 for d in ramps)
+        signs = [np.sign(d) for d, dt in turn if dt == 1.0 and d != 0]
+        assert len(set(signs)) == 2                                       # turns both ways round
+
     for run in suite.fault_runs('locked', suite.FULL_PLANS['locked'])[:12]:
         for config in suite.CONFIGS:
             run_scenario(run, config)
@@ -221,7 +261,7 @@ def test_the_locked_families_fly_their_shapes():
 
 def test_every_fin_and_direction_flies_several_families():
     """A size's runs come in rounds of the 8 fins and directions; round by round a fin and
-    direction goes through the families (8 in the development set, 3 locked): no family twice
+    direction goes through the families (11 in the development set, 3 locked): no family twice
     before every other, none left out of a size with as many rounds as families."""
     from collections import Counter
 

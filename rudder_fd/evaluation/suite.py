@@ -8,7 +8,7 @@ Three sets, disjoint in mission families and in seeds (DESIGN.md, "How results a
 * **dev** -- the development set, for tuning: :data:`DEV_FAMILIES`, seeds from
   :data:`DEV_SEED`;
 * **locked** -- the locked test set, run to report and never to tune: :data:`LOCKED_FAMILIES`
-  (other routes -- figure eights, spirals out and back, weaving -- speeds
+  (other routes -- target pursuit, yo-yo profiles, S-turns -- speeds
   1.5-2.5 m/s, depths to 50 m, sea states to Hs 2.5 m and currents to 0.5 m/s), seeds from
   :data:`LOCKED_SEED`. When a change is made because of a locked result, the set is spent:
   draw a new one (change :data:`LOCKED_SEED` and the families) and say so in docs/evaluation.md.
@@ -30,9 +30,11 @@ from rudder_fd.fins import FINS
 
 TRAIN_SEED: Final[int] = 101
 DEV_SEED: Final[int] = 10_000
-LOCKED_SEED: Final[int] = 150_000
-"""The sixth locked set (families locked6_*: figure eights, spirals, weaving), drawn before any of
-its runs was analysed. The fifth (seed 130000, families locked5_*: station orbits, speed work,
+LOCKED_SEED: Final[int] = 170_000
+"""The seventh locked set (families locked7_*: target pursuit, yo-yo profiles, S-turns), drawn
+before any of its runs was analysed. The sixth (seed 150000, families locked6_*: figure eights,
+spirals, weaving) was spent by moving its families into the development set after its second run
+(its weave failures traced and the isolator changed for them). The fifth (seed 130000, families locked5_*: station orbits, speed work,
 long climbs and dives) was spent by the revert that followed its fourth run. The first (seed 50000, families locked_*) was spent by the fix that
 followed its fourth run, the second (seed 70000, families locked2_*) by the training missions
 added after its first run, the third (seed 90000, families locked3_*: expanding squares, depth
@@ -268,7 +270,7 @@ def _route_mission(speed: float, points: list[dict[str, float]]) -> dict[str, An
             'waypoints': points}
 
 
-def _locked_eight(rng, duration):
+def _dev_eight(rng, duration):
     """Figure eights: two circles of one radius (60-200 m) touching at the crossing, flown one
     each way round (12 waypoints a circle), 1-2 eights at a depth of their own (4-50 m), joined by
     transits of 200-500 m; route for the whole run at full speed in the strongest current."""
@@ -298,7 +300,7 @@ def _locked_eight(rng, duration):
     return _route_mission(speed, points), _environment(rng, (0.0, 0.5), (0.0, 2.5))
 
 
-def _locked_spiral(rng, duration):
+def _dev_spiral(rng, duration):
     """Spirals: out from a point and back in (radius 40 -> 250-400 m -> 40 m, 16 waypoints a
     turn, either way round), the depth gliding on a straight line from one end to the other of
     4-50 m over each half; the yaw rate falls and rises with the radius. Route for the whole run
@@ -323,7 +325,7 @@ def _locked_spiral(rng, duration):
     return _route_mission(speed, points), _environment(rng, (0.0, 0.5), (0.0, 2.5))
 
 
-def _locked_weave(rng, duration):
+def _dev_weave(rng, duration):
     """Weaving: heading and depth swing smoothly (setpoints every 5 s): the heading about a course
     that drifts 0-0.3 deg/s, by 10-45 deg with a period of 30-120 s, the depth about 10-40 m by
     2-10 m with a period of 40-200 s (held within 4-50 m); every 60-300 s a new speed
@@ -362,6 +364,103 @@ def _locked_weave(rng, duration):
             next_speed = t + float(rng.uniform(60, 300))
         points.append(p)
         t += 5.0
+    return _schedule_mission(points), _environment(rng, (0.0, 0.5), (0.0, 2.5))
+
+
+def _ou(rng: np.random.Generator, x: float, sd: float, tau_s: float, dt_s: float) -> float:
+    """One step of an Ornstein-Uhlenbeck process of stationary spread ``sd`` and correlation time ``tau_s``."""
+    a = math.exp(-dt_s / tau_s)
+    return a * x + sd * math.sqrt(1.0 - a * a) * float(rng.standard_normal())
+
+
+def _locked_pursuit(rng, duration):
+    """Pursuit of a moving target: heading and depth setpoints every 2 s follow a random walk (the
+    heading rate an Ornstein-Uhlenbeck process of spread 1-4 deg/s and correlation time 10-60 s,
+    the depth rate one of 0.1-0.4 m/s and 20-80 s, the depth held within 4-50 m); every 60-300 s
+    a new speed (1.5-2.5 m/s)."""
+    rate_sd, rate_tau = float(rng.uniform(1, 4)), float(rng.uniform(10, 60))
+    dz_sd, dz_tau = float(rng.uniform(0.1, 0.4)), float(rng.uniform(20, 80))
+    heading, depth = float(rng.uniform(0, 360)), float(rng.uniform(8, 40))
+    rate = dz = 0.0
+    next_speed = float(rng.uniform(60, 300))
+    points: list[dict[str, Any]] = [{'t_s': 0.0, 'heading_deg': round(heading, 1), 'depth_m': round(depth, 1),
+                                     'speed_mps': round(float(rng.uniform(1.5, 2.5)), 2)}]
+    t = 2.0
+    while t < duration:
+        rate, dz = _ou(rng, rate, rate_sd, rate_tau, 2.0), _ou(rng, dz, dz_sd, dz_tau, 2.0)
+        heading = (heading + 2.0 * rate) % 360
+        depth += 2.0 * dz
+        if not 4.0 <= depth <= 50.0:
+            depth, dz = min(50.0, max(4.0, depth)), -dz
+        p: dict[str, Any] = {'t_s': round(t, 1), 'heading_deg': round(heading, 1), 'depth_m': round(depth, 1)}
+        if t >= next_speed:
+            p['speed_mps'] = round(float(rng.uniform(1.5, 2.5)), 2)
+            next_speed = t + float(rng.uniform(60, 300))
+        points.append(p)
+        t += 2.0
+    return _schedule_mission(points), _environment(rng, (0.0, 0.5), (0.0, 2.5))
+
+
+def _locked_sawtooth(rng, duration):
+    """A yo-yo profile: the depth setpoint ramped (every 1 s) at 0.1-0.4 m/s between a shallow
+    turn point (4-15 m) and a deep one (25-50 m), drawn anew at each, on straight legs of 150-600 s
+    joined by course changes of 20-120 deg; every 2-4 legs a new speed (1.5-2.5 m/s)."""
+    heading, depth = float(rng.uniform(0, 360)), float(rng.uniform(4, 15))
+    ramp, target = float(rng.uniform(0.1, 0.4)), float(rng.uniform(25, 50))
+    leg_end, speed_legs = float(rng.uniform(150, 600)), int(rng.integers(2, 5))
+    points: list[dict[str, Any]] = [{'t_s': 0.0, 'heading_deg': round(heading, 1), 'depth_m': round(depth, 1),
+                                     'speed_mps': round(float(rng.uniform(1.5, 2.5)), 2)}]
+    t = 1.0
+    while t < duration:
+        step = math.copysign(min(ramp, abs(target - depth)), target - depth)
+        depth += step
+        p: dict[str, Any] = {'t_s': round(t, 1), 'depth_m': round(depth, 1)}
+        if abs(target - depth) < 1e-9:     # a turn point: the next one on the other side, another rate
+            ramp = float(rng.uniform(0.1, 0.4))
+            target = float(rng.uniform(4, 15) if target > 20 else rng.uniform(25, 50))
+        if t >= leg_end:
+            heading = (heading + float(rng.choice((-1, 1))) * float(rng.uniform(20, 120))) % 360
+            p['heading_deg'] = round(heading, 1)
+            leg_end = t + float(rng.uniform(150, 600))
+            speed_legs -= 1
+            if speed_legs == 0:
+                p['speed_mps'] = round(float(rng.uniform(1.5, 2.5)), 2)
+                speed_legs = int(rng.integers(2, 5))
+        points.append(p)
+        t += 1.0
+    return _schedule_mission(points), _environment(rng, (0.0, 0.5), (0.0, 2.5))
+
+
+def _locked_sturn(rng, duration):
+    """S-turns: the heading setpoint ramped (every 1 s) at 2-8 deg/s through turns of 30-150 deg,
+    each the other way round from the last, with straight runs of 20-120 s between them; a new
+    depth (4-50 m) after every 2-5 turns and a new speed (1.5-2.5 m/s) after every 3-6."""
+    heading, way = float(rng.uniform(0, 360)), float(rng.choice((-1, 1)))
+    points: list[dict[str, Any]] = [{'t_s': 0.0, 'heading_deg': round(heading, 1),
+                                     'depth_m': round(float(rng.uniform(4, 50)), 1),
+                                     'speed_mps': round(float(rng.uniform(1.5, 2.5)), 2)}]
+    t = float(rng.uniform(20, 120))
+    depth_in, speed_in = int(rng.integers(2, 6)), int(rng.integers(3, 7))
+    while t < duration:
+        left, rate = float(rng.uniform(30, 150)), float(rng.uniform(2, 8))
+        while left > 0 and t < duration:
+            turn = min(rate, left)
+            heading = (heading + way * turn) % 360
+            left -= turn
+            points.append({'t_s': round(t, 1), 'heading_deg': round(heading, 1)})
+            t += 1.0
+        way = -way
+        depth_in, speed_in = depth_in - 1, speed_in - 1
+        p: dict[str, Any] = {'t_s': round(t, 1)}
+        if depth_in == 0:
+            p['depth_m'] = round(float(rng.uniform(4, 50)), 1)
+            depth_in = int(rng.integers(2, 6))
+        if speed_in == 0:
+            p['speed_mps'] = round(float(rng.uniform(1.5, 2.5)), 2)
+            speed_in = int(rng.integers(3, 7))
+        if len(p) > 1:
+            points.append(p)
+        t += float(rng.uniform(20, 120))
     return _schedule_mission(points), _environment(rng, (0.0, 0.5), (0.0, 2.5))
 
 
@@ -407,7 +506,8 @@ Family = Callable[[np.random.Generator, float], tuple[dict[str, Any], dict[str, 
 DEV_FAMILIES: Final[dict[str, Family]] = {'dev_schedule': _dev_schedule, 'dev_lawnmower': _dev_lawnmower,
                                           'dev_zigzag': _dev_zigzag, 'dev_rough': _dev_rough, 'dev_transit': _dev_transit,
                                           'dev_racetrack': _dev_racetrack, 'dev_helix': _dev_helix,
-                                          'dev_terrain': _dev_terrain}
+                                          'dev_terrain': _dev_terrain, 'dev_eight': _dev_eight,
+                                          'dev_spiral': _dev_spiral, 'dev_weave': _dev_weave}
 """dev_zigzag (rough-water zigzags) since the fourth run of the first locked set, dev_rough (hard
 turns with depth and speed changes in waves) since the first run of the second: their false
 alarms had no counterpart here; dev_transit (waypoint transits to 50 m depth in 0.2-0.5 m/s
@@ -415,11 +515,17 @@ currents) since the fourth run of the third, whose roll-held false alarms rose w
 detector while this set's did not (the envelope's deep and strong-current edge was missing here);
 dev_racetrack, dev_helix and dev_terrain are the fourth locked set's families (locked4_*), spent
 after its eighth run: there 4-7 of 64 15 deg deflections per variant were named on the wrong fin
-or missed while this set named all of its own (24 of 24), so it had nothing left to tune on."""
-LOCKED_FAMILIES: Final[dict[str, Family]] = {'locked6_eight': _locked_eight, 'locked6_spiral': _locked_spiral,
-                                             'locked6_weave': _locked_weave}
-LOCKED_ROUTES: Final[str] = ('figure eights of 60-200 m radius joined by transits, spirals out to 250-400 m and back '
-                             'with gliding depth, smooth weaving in heading and depth')
+or missed while this set named all of its own (24 of 24), so it had nothing left to tune on.
+dev_eight, dev_spiral and dev_weave are the sixth locked set's (locked6_*), spent after its
+second run for the same reason: of its failures (jams, lost blades and deflections), most were
+in the weave (13-22 of its 58 runs per variant against 2-9 of 59 in each other family;
+remus100_roll: 7 of 21 15 deg deflections never named, the commands never holding still long
+enough for a baseline), which nothing here resembled."""
+LOCKED_FAMILIES: Final[dict[str, Family]] = {'locked7_pursuit': _locked_pursuit, 'locked7_sawtooth': _locked_sawtooth,
+                                             'locked7_sturn': _locked_sturn}
+LOCKED_ROUTES: Final[str] = ('pursuit of a target on a random walk in heading and depth (setpoints every 2 s), '
+                             'yo-yo depth profiles ramped between 4-15 m and 25-50 m on straight legs, '
+                             'S-turns ramped at 2-8 deg/s with straight runs between')
 """The locked families' routes, in words (docs/evaluation.md)."""
 FAMILIES: Final[dict[str, Family]] = {**DEV_FAMILIES, **LOCKED_FAMILIES}
 

@@ -423,13 +423,12 @@ def test_an_alarm_without_a_trim_before_it_names_no_fin():
     assert out is not None and out.fin == 'bottom'
 
 
-
 @pytest.mark.parametrize('offset_deg', (0.0, 8.0))
 def test_a_vehicle_that_never_holds_still_is_compared_with_its_running_trim(offset_deg):
     """Roll free, setpoints streamed every 3 s: each kicks the rudders 10 deg for half a second,
     so no 4 s window of the command history is quasi-steady and there is no steady trim to
-    compare with. The mean over the last ``running_window_s`` before the alarm stands in for it
-    (the kicks average out): an 8 deg bottom-fin offset is named from the compensation it
+    compare with. Each fin's median over the last ``running_window_s`` before the alarm stands in
+    for it (the kicks leave it): an 8 deg bottom-fin offset is named from the compensation it
     leaves between the kicks; the same roll residual with no compensation behind it names no fin."""
     from rudder_fd.chain.isolation import estimate_offset_deg
 

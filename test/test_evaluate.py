@@ -166,12 +166,12 @@ def test_the_spent_locked_families_fly_their_shapes():
 
 
 def test_the_sixth_locked_sets_families_fly_their_shapes():
-    """The development families dev_eight, dev_spiral and dev_weave (the sixth locked set's). Eight: circles of 12 waypoints at one radius (60-200 m) and depth, touching at the
-    crossing and flown opposite ways round, transits of 200-500 m, route for the whole run;
-    spiral: out from 40 m to 250-400 m and back, gliding in depth within 4-50 m; weave:
-    setpoints every 5 s, heading steps no larger than the steepest swing's (45 deg in 30 s),
-    depths within 4-50 m, speeds within
-    1.5-2.5 m/s."""
+    """The development families dev_eight, dev_spiral and dev_weave (the sixth locked set's).
+    Eight: circles of 12 waypoints at one radius (60-200 m) and depth, touching at the crossing
+    and flown opposite ways round, transits of 200-500 m, route for the whole run; spiral: out
+    from 40 m to 250-400 m and back, gliding in depth within 4-50 m; weave: setpoints every 5 s,
+    heading steps no larger than the steepest swing's (45 deg in 30 s), depths within 4-50 m,
+    speeds within 1.5-2.5 m/s."""
     import math
 
     from rudder_fd.evaluation import suite

@@ -6,7 +6,8 @@
    (so training and monitoring see the same denoising, derivatives and regressors), cut
    into contiguous segments at resets and stale inputs;
 2. the predictor is fitted: SVD-LSTM (denoised features, the paper's method), LSTM (raw
-   features) or RLS (raw features, lambda = 1: fitted once and frozen);
+   features) or RLS (raw features, lambda = 1: fitted once and frozen); an LSTM is trained
+   from :data:`RESTARTS` seeds and the one of lowest validation loss is kept;
 3. the threshold is calibrated on held-out data, the tail of every 300 s block of every
    segment (:func:`holdout_blocks`; the predictor's validation data): residuals of all four
    channels through the monitor's own residual engine, 1.96 sigma (Eq. 13), Lilliefors check
@@ -85,6 +86,14 @@ class Segment:
         return Segment(*(getattr(self, f)[start:stop] for f in
                          ('t', 'x', 'kappa', 'y', 'r', 'speed', 'commands', 'currents', 'flow')))
 
+
+RESTARTS = 3
+"""LSTM training runs (seeds ``seed`` to ``seed + 2``), the one of lowest validation loss kept. The
+7-unit network lands in distinct minima by the seed alone: trained on the same thirteen healthy
+missions of sailfish210 with roll control (500 epochs), seeds 0, 1 and 2 gave a validation yaw
+acceleration RMSE of 0.026, 0.015 and 0.026 rad/s^2, and the two worse models 21 and 42 false
+alarms in an hour of development-set figure eights and spirals where the better gave none.
+Which minimum one seed finds also differs between machines (floating-point rounding)."""
 
 HOLDOUT_BLOCK_S = 300.0
 """Segments are cut into blocks of this length (s) before the train / held-out split, so the
@@ -303,7 +312,8 @@ class _TickView:
 def train_model(bags: Sequence[Path], out: Path, vehicle: DetectionVehicle, *, method: Method = Method.SVD_LSTM,
                 epochs: int = 500, seed: int = 0, rate_hz: float = 10.0, window: int = 20,
                 val_fraction: float = 0.2, progress: bool | Callable[..., None] = True,
-                options: InputOptions | None = None, namespace: str = '/', threads: int = 2) -> TrainSummary:
+                options: InputOptions | None = None, namespace: str = '/', threads: int = 2,
+                restarts: int = RESTARTS) -> TrainSummary:
     """Fit, calibrate and save a model from healthy bags; see the module docstring."""
     import time
 
@@ -335,7 +345,8 @@ def train_model(bags: Sequence[Path], out: Path, vehicle: DetectionVehicle, *, m
         warnings: tuple[str, ...] = ()
     else:
         trained = train_lstm(pairs, FEATURE_NAMES, window=window, epochs=epochs, seed=seed,
-                             val_fraction=val_fraction, progress=progress, max_threads=threads)
+                             val_fraction=val_fraction, progress=progress, max_threads=threads,
+                             restarts=restarts)
         warnings = trained.warnings
     cut = [int(math.floor(len(s) * (1.0 - val_fraction))) for s in blocks]
     calib_segments = [s.tail(c) for s, c in zip(blocks, cut) if len(s) - c > window + 30]
@@ -353,6 +364,7 @@ def train_model(bags: Sequence[Path], out: Path, vehicle: DetectionVehicle, *, m
         'target_names': list(TARGETS), 'channels': list(CHANNELS),
         'provenance': {'rudder_fd': __version__, 'bags': [_bag_id(p) for p in bags],
                        'epochs': epochs if method is not Method.RLS else None, 'seed': seed,
+                       'restarts': restarts if method is not Method.RLS else None,
                        'val_fraction': val_fraction, 'holdout_block_s': HOLDOUT_BLOCK_S},
     }
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -104,6 +104,28 @@ def test_training_is_deterministic(segments):
     assert not torch.equal(other.module.state_dict()['head.weight'], a['head.weight'])
 
 
+def test_restarts_keep_the_seed_of_lowest_validation_loss(segments):
+    """Three runs from seeds 7, 8 and 9: the one returned is, weight for weight, the single run of
+    the seed whose best validation loss was lowest, and its config names that seed."""
+    single = {s: train_lstm(segments, NAMES, window=10, epochs=3, batch_size=128, seed=s, progress=False)
+              for s in (7, 8, 9)}
+    best = {s: min(r.val_loss) for s, r in single.items()}
+    assert len(set(best.values())) == 3
+    seen = []
+    result = train_lstm(segments, NAMES, window=10, epochs=3, batch_size=128, seed=7, restarts=3,
+                        progress=seen.append)
+    pick = min(best, key=best.get)
+    assert result.config.seed == pick and result.config.restarts == 3
+    assert result.restart_val_loss == tuple(best[s] for s in (7, 8, 9))
+    a, b = result.module.state_dict(), single[pick].module.state_dict()
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    assert result.metrics == single[pick].metrics and result.val_loss == single[pick].val_loss
+    assert [(r.restart, r.epoch) for r in seen] == [(k, e) for k in (1, 2, 3) for e in (1, 2, 3)]
+    assert all(r.restarts == 3 for r in seen)
+    with pytest.raises(ValueError, match='restarts'):
+        train_lstm(segments, NAMES, window=10, epochs=1, restarts=0, progress=False)
+
+
 def test_progress_callback_and_stderr(segments, capsys):
     seen = []
     train_lstm(segments, NAMES, window=10, epochs=2, progress=seen.append)

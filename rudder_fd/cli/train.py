@@ -26,6 +26,8 @@ allocation, current model, vehicle, provenance) are written side by side.
 
 def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Add the ``train`` parser to ``subparsers`` and return it."""
+    from rudder_fd.training import RESTARTS
+
     p = subparsers.add_parser(
         'train', help='train the SVD-LSTM predictor and calibrate the threshold on healthy bags',
         description='Fit the predictor (SVD-LSTM by default, or the LSTM / RLS baselines) on '
@@ -38,6 +40,9 @@ def register(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
                    help='predictor (default: %(default)s)')
     p.add_argument('--epochs', type=int, default=500, help='training epochs (default: %(default)s, Table 3)')
     p.add_argument('--seed', type=int, default=0, help='seed of weights and batch order (default: 0)')
+    p.add_argument('--restarts', type=int, default=RESTARTS, metavar='N',
+                   help='LSTM training runs from seeds SEED, SEED+1, ...; the one of lowest validation loss is '
+                        'kept (default: %(default)s; each costs a full training)')
     p.add_argument('--vehicle', required=True, metavar='YAML_OR_PRESET',
                    help="detection vehicle file ('rudder-fd vehicle template'), or a shipped preset "
                         '(sailfish210, remus100)')
@@ -56,6 +61,8 @@ def run(args: argparse.Namespace) -> int:
 
     if args.epochs < 1:
         raise RudderFdError(f'--epochs must be >= 1, got {args.epochs}')
+    if args.restarts < 1:
+        raise RudderFdError(f'--restarts must be >= 1, got {args.restarts}')
     check_output_file(args.out, suffix='.pt')   # before a long training, not after
     vehicle = load_vehicle(args.vehicle)
     settings = input_settings(args)
@@ -65,7 +72,8 @@ def run(args: argparse.Namespace) -> int:
     scratch = out.with_name(f'.{out.stem}.training-{os.getpid()}.pt')
     try:
         s = train_model(args.bag, scratch, vehicle, method=Method(args.method), epochs=args.epochs,
-                        seed=args.seed, progress=not args.quiet, options=input_options(settings),
+                        seed=args.seed, restarts=args.restarts, progress=not args.quiet,
+                        options=input_options(settings),
                         namespace=args.namespace)
         os.replace(scratch.with_suffix('.json'), out.with_suffix('.json'))
         os.replace(scratch, out)

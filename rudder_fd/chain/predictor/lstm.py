@@ -12,6 +12,10 @@ normalized outputs. The L2 term is Adam's (coupled) ``weight_decay``, i.e. ``0.0
 the gradient of every weight matrix, the same as a ``0.005 |w|^2`` loss term. Biases and the
 normalization buffers are not decayed; Table 3's option names match MATLAB's
 ``trainingOptions``, whose LSTM layers default to ``BiasL2Factor = 0``.
+
+Beyond Table 3, training can restart from several seeds and keep the run of lowest validation
+loss (``restarts``): a 7-unit network lands in one of distinct minima by the seed alone (and by a
+machine's floating-point rounding), and which one shows on held-out healthy data.
 """
 from __future__ import annotations
 
@@ -101,6 +105,7 @@ class LstmConfig:
     batch_size: int = 256
     seed: int = 0
     val_fraction: float = 0.2
+    restarts: int = 1
 
     def as_dict(self) -> dict[str, Any]:
         """Plain dict (JSON-ready) of the fields."""
@@ -117,6 +122,8 @@ class EpochReport:
     val_loss: float
     best_epoch: int
     elapsed_s: float
+    restart: int = 1
+    restarts: int = 1
 
 
 @dataclass(frozen=True)
@@ -129,6 +136,7 @@ class TrainResult:
         Eager module holding the best-validation weights, in eval mode.
     feature_names, target_names : tuple of str
     config : LstmConfig
+        ``seed`` is that of the run kept (of ``restarts``).
     best_epoch : int
         1-based epoch whose weights were kept.
     train_loss, val_loss : tuple of float
@@ -139,7 +147,9 @@ class TrainResult:
     warnings : tuple of str
         Skipped segments and other things a user should know.
     elapsed_s : float
-        Wall time of the training loop (s).
+        Wall time of the training loops (s).
+    restart_val_loss : tuple of float
+        Each restart's best validation loss (training loss without validation), seed by seed.
     """
 
     module: WindowLSTM
@@ -154,6 +164,7 @@ class TrainResult:
     n_val_windows: int
     warnings: tuple[str, ...]
     elapsed_s: float
+    restart_val_loss: tuple[float, ...] = ()
 
 
 def zscore_stats(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -198,6 +209,8 @@ def _stderr_progress(report: EpochReport) -> None:
     """A progress bar on a terminal; on a file or pipe a plain line every 10 % (no carriage returns)."""
     line = (f'epoch {report.epoch:>4d}/{report.epochs}  train {report.train_loss:.4f}  '
             f'val {report.val_loss:.4f}  best @{report.best_epoch}  {report.elapsed_s:6.1f} s')
+    if report.restarts > 1:
+        line = f'run {report.restart}/{report.restarts}  ' + line
     last = report.epoch == report.epochs
     if sys.stderr.isatty():
         sys.stderr.write('\r' + line + ('\n' if last else ''))
@@ -213,7 +226,7 @@ def train_lstm(segments: Sequence[Segment | tuple[np.ndarray, np.ndarray]],
                epochs: int = 500, lr: float = 1e-3, weight_decay: float = 0.01,
                batch_size: int = 256, seed: int = 0, val_fraction: float = 0.2,
                progress: bool | Callable[[EpochReport], None] = True,
-               max_threads: int = 2) -> TrainResult:
+               max_threads: int = 2, restarts: int = 1) -> TrainResult:
     """Train the window LSTM on healthy data (paper section 3.2, Table 3).
 
     Parameters
@@ -242,6 +255,9 @@ def train_lstm(segments: Sequence[Segment | tuple[np.ndarray, np.ndarray]],
         receives an :class:`EpochReport` after each epoch.
     max_threads : int
         torch intra-op threads during training (restored afterwards).
+    restarts : int
+        Training runs, with seeds ``seed``, ``seed + 1``, ...; the one whose kept epoch has the
+        lowest validation loss is returned (each run costs a full training).
 
     Returns
     -------
@@ -252,12 +268,9 @@ def train_lstm(segments: Sequence[Segment | tuple[np.ndarray, np.ndarray]],
     ValueError
         Bad shapes, non-finite data, or no training window at all.
     """
-    config = LstmConfig(window=window, hidden=hidden, epochs=epochs, lr=lr,
-                        weight_decay=weight_decay, batch_size=batch_size, seed=seed,
-                        val_fraction=val_fraction)
     names = tuple(str(n) for n in feature_names)
-    if epochs < 1 or batch_size < 1 or hidden < 1:
-        raise ValueError('epochs, batch_size and hidden must be >= 1')
+    if epochs < 1 or batch_size < 1 or hidden < 1 or restarts < 1:
+        raise ValueError('epochs, batch_size, hidden and restarts must be >= 1')
     segs = check_segments(segments, len(names))
     split = split_by_time(segs, window, val_fraction)
     notes = list(split.warnings)
@@ -272,61 +285,82 @@ def train_lstm(segments: Sequence[Segment | tuple[np.ndarray, np.ndarray]],
     previous_threads = torch.get_num_threads()
     torch.set_num_threads(max(1, int(max_threads)))
     try:
-        torch.manual_seed(seed)
-        rng = np.random.default_rng(seed)
-        model = WindowLSTM(len(names), hidden, window)
-        model.set_normalization(x_mean, x_std, y_mean, y_std)
         train = _Windows(train_parts, window, x_mean, x_std, y_mean, y_std)
         val = _Windows(split.val, window, x_mean, x_std, y_mean, y_std)
         has_val = len(val) > 0
         if not has_val:
             notes.append('no validation window: best epoch chosen on the training loss, '
                          'metrics are on the training windows')
-        decay = [p for n, p in model.named_parameters() if 'weight' in n]
-        no_decay = [p for n, p in model.named_parameters() if 'weight' not in n]
-        optimizer = torch.optim.Adam([{'params': decay, 'weight_decay': weight_decay},
-                                      {'params': no_decay, 'weight_decay': 0.0}],
-                                     lr=lr, foreach=True)
         report: Callable[[EpochReport], None] | None
         report = _stderr_progress if progress is True else (progress or None)
-        train_hist: list[float] = []
-        val_hist: list[float] = []
-        best = (math.inf, 0, copy.deepcopy(model.state_dict()))
+        runs = []
         started = time.perf_counter()
-        n = len(train)
-        for epoch in range(1, epochs + 1):
-            model.train()
-            order = torch.from_numpy(rng.permutation(n))
-            total = 0.0
-            for start in range(0, n, batch_size):
-                xb, yb = train.batch(order[start:start + batch_size])
-                loss = torch.mean((model.forward_normalized(xb) - yb) ** 2)
-                optimizer.zero_grad(set_to_none=True)
-                loss.backward()
-                optimizer.step()
-                total += loss.item() * xb.shape[0]
-            model.eval()
-            train_hist.append(total / n)
-            if has_val:
-                pred = _predict_normalized(model, val)
-                val_hist.append(float(torch.mean((pred - val.targets) ** 2)))
-            else:
-                val_hist.append(math.nan)
-            score = val_hist[-1] if has_val else train_hist[-1]
-            if score < best[0]:
-                best = (score, epoch, copy.deepcopy(model.state_dict()))
-            if report is not None:
-                report(EpochReport(epoch, epochs, train_hist[-1], val_hist[-1], best[1],
-                                   time.perf_counter() - started))
+        for k in range(restarts):
+            runs.append(_fit_once(train, val, len(names), hidden, window, (x_mean, x_std, y_mean, y_std), epochs,
+                                  lr, weight_decay, batch_size, seed + k, report, (k + 1, restarts)))
         elapsed = time.perf_counter() - started
-        model.load_state_dict(best[2])
-        model.eval()
+        pick = min(range(restarts), key=lambda k: runs[k][0])
+        _, best_epoch, model, train_hist, val_hist = runs[pick]
         scored = val if has_val else train
         pred_phys = _predict_normalized(model, scored).double().numpy() * y_std + y_mean
         metrics = channel_metrics(scored.targets_phys, pred_phys)
     finally:
         torch.set_num_threads(previous_threads)
+    config = LstmConfig(window=window, hidden=hidden, epochs=epochs, lr=lr,
+                        weight_decay=weight_decay, batch_size=batch_size, seed=seed + pick,
+                        val_fraction=val_fraction, restarts=restarts)
     return TrainResult(module=model, feature_names=names, target_names=TARGET_NAMES,
-                       config=config, best_epoch=best[1], train_loss=tuple(train_hist),
+                       config=config, best_epoch=best_epoch, train_loss=tuple(train_hist),
                        val_loss=tuple(val_hist), metrics=metrics, n_train_windows=len(train),
-                       n_val_windows=len(val), warnings=tuple(notes), elapsed_s=elapsed)
+                       n_val_windows=len(val), warnings=tuple(notes), elapsed_s=elapsed,
+                       restart_val_loss=tuple(r[0] for r in runs))
+
+
+def _fit_once(train: _Windows, val: _Windows, n_features: int, hidden: int, window: int,
+              norm: tuple[np.ndarray, ...], epochs: int, lr: float, weight_decay: float, batch_size: int,
+              seed: int, report: Callable[[EpochReport], None] | None, restart: tuple[int, int]
+              ) -> tuple[float, int, WindowLSTM, list[float], list[float]]:
+    """One training run from ``seed``: (best score, its 1-based epoch, the module holding its
+    weights in eval mode, training and validation loss per epoch)."""
+    has_val = len(val) > 0
+    torch.manual_seed(seed)
+    rng = np.random.default_rng(seed)
+    model = WindowLSTM(n_features, hidden, window)
+    model.set_normalization(*norm)
+    decay = [p for n, p in model.named_parameters() if 'weight' in n]
+    no_decay = [p for n, p in model.named_parameters() if 'weight' not in n]
+    optimizer = torch.optim.Adam([{'params': decay, 'weight_decay': weight_decay},
+                                  {'params': no_decay, 'weight_decay': 0.0}],
+                                 lr=lr, foreach=True)
+    train_hist: list[float] = []
+    val_hist: list[float] = []
+    best = (math.inf, 0, copy.deepcopy(model.state_dict()))
+    started = time.perf_counter()
+    n = len(train)
+    for epoch in range(1, epochs + 1):
+        model.train()
+        order = torch.from_numpy(rng.permutation(n))
+        total = 0.0
+        for start in range(0, n, batch_size):
+            xb, yb = train.batch(order[start:start + batch_size])
+            loss = torch.mean((model.forward_normalized(xb) - yb) ** 2)
+            optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            optimizer.step()
+            total += loss.item() * xb.shape[0]
+        model.eval()
+        train_hist.append(total / n)
+        if has_val:
+            pred = _predict_normalized(model, val)
+            val_hist.append(float(torch.mean((pred - val.targets) ** 2)))
+        else:
+            val_hist.append(math.nan)
+        score = val_hist[-1] if has_val else train_hist[-1]
+        if score < best[0]:
+            best = (score, epoch, copy.deepcopy(model.state_dict()))
+        if report is not None:
+            report(EpochReport(epoch, epochs, train_hist[-1], val_hist[-1], best[1],
+                               time.perf_counter() - started, *restart))
+    model.load_state_dict(best[2])
+    model.eval()
+    return best[0], best[1], model, train_hist, val_hist

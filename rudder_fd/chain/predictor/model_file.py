@@ -80,7 +80,8 @@ def _describe(obj: TrainResult | WindowLSTM | RlsModel,
             'config': obj.config.as_dict(), 'best_epoch': obj.best_epoch,
             'n_train_windows': obj.n_train_windows, 'n_val_windows': obj.n_val_windows,
             'val_metrics': {m.name: {'mae': m.mae, 'rmse': m.rmse} for m in obj.metrics},
-            'warnings': list(obj.warnings), 'elapsed_s': obj.elapsed_s}}
+            'warnings': list(obj.warnings), 'elapsed_s': obj.elapsed_s,
+            'restart_val_loss': list(obj.restart_val_loss)}}
     elif isinstance(obj, WindowLSTM):
         module, names, extra = obj, metadata.get('feature_names'), {}
         if names is None:

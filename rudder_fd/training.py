@@ -91,9 +91,9 @@ RESTARTS = 3
 """LSTM training runs (seeds ``seed`` to ``seed + 2``), the one of lowest validation loss kept. The
 7-unit network lands in distinct minima by the seed alone: trained on the same thirteen healthy
 missions of sailfish210 with roll control (500 epochs), seeds 0, 1 and 2 gave a validation yaw
-acceleration RMSE of 0.026, 0.015 and 0.026 rad/s^2, and the two worse models 21 and 42 false
-alarms in an hour of development-set figure eights and spirals where the better gave none.
-Which minimum one seed finds also differs between machines (floating-point rounding)."""
+acceleration RMSE of 0.026, 0.015 and 0.026 rad/s^2; seed 0's model gave 21 and 42 false alarms
+in an hour each of development-set figure eights and spirals, seed 1's none. Which minimum one
+seed finds also differs between machines (floating-point rounding)."""
 
 HOLDOUT_BLOCK_S = 300.0
 """Segments are cut into blocks of this length (s) before the train / held-out split, so the

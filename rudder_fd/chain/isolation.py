@@ -405,7 +405,7 @@ class Isolator:
         self._base_attack: np.ndarray | None = None
         self._base_speed = math.nan   # mean speed over the baseline window (m/s)
         self._long_gap = False
-        self._running = False     # the baseline is the running mean of a manoeuvring vehicle (no steady window)
+        self._running = False     # the baseline is the running median of a manoeuvring vehicle (no steady window)
         self._base_roll = (math.nan, math.nan, math.nan)
         self._base_z_roll = 0.0     # mean normalized roll residual over the baseline window
         self._fresh = False       # a decision started over within one alarm: the change it dated is spent

@@ -4,6 +4,7 @@ from __future__ import annotations
 from typing import Any
 
 from rudder_fd.evaluation.suite import DEV_FAMILIES, LOCKED_FAMILIES, LOCKED_ROUTES, TRAIN_SCENARIOS, WINDOW_S
+from rudder_fd.training import RESTARTS
 
 GOALS = {
     'deflection 15 deg': (0.98, 2.0), 'deflection 10 deg': (0.95, None), 'deflection 5 deg': (0.90, None),
@@ -36,7 +37,7 @@ def markdown(r: dict[str, Any]) -> str:
              '## How it is counted', '',
              f'- Three disjoint sets. **Training**: the scenario library\'s healthy missions '
              f'({", ".join(TRAIN_SCENARIOS)}; 900 s each, one seed), one model per vehicle variant, {r["epochs"]} '
-             f'epochs. **Development** (for tuning): mission families {", ".join(DEV_FAMILIES)}. **Locked test '
+             f'epochs (an LSTM: the best of {RESTARTS} seeds by validation loss). **Development** (for tuning): mission families {", ".join(DEV_FAMILIES)}. **Locked test '
              f'set** (run to report, never to tune): families {", ".join(LOCKED_FAMILIES)}: other routes '
              f'({LOCKED_ROUTES}), speeds 1.5-2.5 m/s, depths 4-50 m, '
              'sea states up to Hs 2.5 m, currents up to 0.5 m/s; seeds '
@@ -128,7 +129,11 @@ def markdown(r: dict[str, Any]) -> str:
         lines.append('')
     lines += ['## Training', '']
     for t in r['training']:
+        val = t.get('validation') or {}
         lines.append(f'- {t["config"]} {t["method"]}: {t["elapsed_s"]:.0f} s'
+                     + (f'; validation RMSE pitch {val["pitch"]["rmse"]:.4f} rad, roll {val["roll"]["rmse"]:.4f} rad, '
+                        f'yaw acceleration {val["yaw_acc"]["rmse"]:.4f} rad/s^2'
+                        if all(k in val for k in ('pitch', 'roll', 'yaw_acc')) else '')
                      + (f'; warnings: {"; ".join(t["warnings"])}' if t['warnings'] else ''))
     lines.append('')
     return '\n'.join(lines)

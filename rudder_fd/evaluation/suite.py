@@ -562,7 +562,7 @@ class SetPlan:
 
 
 FULL_PLANS: Final[dict[str, SetPlan]] = {
-    'dev': SetPlan(((15.0, 3), (10.0, 2), (5.0, 2)), 2, 3, 3, 10, 3600.0),
+    'dev': SetPlan(((15.0, 3), (10.0, 2), (5.0, 2)), 2, 3, 3, 11, 3600.0),     # one healthy hour per family
     'locked': SetPlan(((15.0, 8), (10.0, 4), (5.0, 4)), 4, 6, 6, 10, 3600.0),
 }
 QUICK_PLANS: Final[dict[str, SetPlan]] = {

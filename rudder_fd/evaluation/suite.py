@@ -359,12 +359,20 @@ def _dev_weave(rng, duration):
         p: dict[str, Any] = {'t_s': round(t, 1), 'heading_deg': round(heading, 1), 'depth_m': round(depth, 1)}
         if not points:
             p['speed_mps'] = round(float(rng.uniform(1.5, 2.5)), 2)
-        elif t >= next_speed:
-            p['speed_mps'] = round(float(rng.uniform(1.5, 2.5)), 2)
-            next_speed = t + float(rng.uniform(60, 300))
+        else:
+            next_speed = _speed_change(rng, p, t, next_speed)
         points.append(p)
         t += 5.0
     return _schedule_mission(points), _environment(rng, (0.0, 0.5), (0.0, 2.5))
+
+
+def _speed_change(rng: np.random.Generator, p: dict[str, Any], t: float, next_speed: float) -> float:
+    """Give setpoint ``p`` a new speed (1.5-2.5 m/s) once ``t`` reaches ``next_speed``; return
+    when the next change comes (60-300 s later)."""
+    if t < next_speed:
+        return next_speed
+    p['speed_mps'] = round(float(rng.uniform(1.5, 2.5)), 2)
+    return t + float(rng.uniform(60, 300))
 
 
 def _ou(rng: np.random.Generator, x: float, sd: float, tau_s: float, dt_s: float) -> float:
@@ -393,9 +401,7 @@ def _locked_pursuit(rng, duration):
         if not 4.0 <= depth <= 50.0:
             depth, dz = min(50.0, max(4.0, depth)), -dz
         p: dict[str, Any] = {'t_s': round(t, 1), 'heading_deg': round(heading, 1), 'depth_m': round(depth, 1)}
-        if t >= next_speed:
-            p['speed_mps'] = round(float(rng.uniform(1.5, 2.5)), 2)
-            next_speed = t + float(rng.uniform(60, 300))
+        next_speed = _speed_change(rng, p, t, next_speed)
         points.append(p)
         t += 2.0
     return _schedule_mission(points), _environment(rng, (0.0, 0.5), (0.0, 2.5))

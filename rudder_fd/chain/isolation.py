@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Final
 
@@ -583,23 +583,21 @@ class Isolator:
         start = end - self._running_n
         if start >= 0 and segment[start] == segment[end - 1]:
             self._running = True
-            self._set_baseline(slice(start, end))
-            self._base = np.median(cmds[start:end], axis=0)
-            self._base_attack = self._base + np.median(np.array(self._flow)[start:end], axis=0)
-            return self._base
+            return self._set_baseline(slice(start, end), np.median)
         return None
 
-    def _set_baseline(self, ticks: slice) -> np.ndarray:
-        """Take the histories' window ``ticks`` as the baseline: its mean command (returned), roll
-        angle (mean and spread), roll-demand spread, mean normalized roll residual, speed and angles of attack."""
+    def _set_baseline(self, ticks: slice, centre: Callable[..., np.ndarray] = np.mean) -> np.ndarray:
+        """Take the histories' window ``ticks`` as the baseline: its command and angles of attack
+        (each fin's ``centre``: mean, or median for a running trim; the command returned), roll angle
+        (mean and spread), roll-demand spread, mean normalized roll residual and speed."""
         window = np.array(self._cmd)[ticks]
         angles = np.array(self._roll_angle)[ticks]
         demand = window @ self._roll_row
         self._base_roll = (float(np.mean(angles)), float(np.std(angles)), float(np.std(demand)))
         self._base_z_roll = float(np.mean(np.array(self._z_roll)[ticks]))
         self._base_speed = float(np.mean(np.array(self._speed_hist)[ticks]))
-        base = np.mean(window, axis=0)
-        self._base_attack = base + np.mean(np.array(self._flow)[ticks], axis=0)
+        base = centre(window, axis=0)
+        self._base_attack = base + centre(np.array(self._flow)[ticks], axis=0)
         return base
 
     def _dated_baseline(self, gap: int) -> None:

@@ -37,7 +37,8 @@ def markdown(r: dict[str, Any]) -> str:
              '## How it is counted', '',
              f'- Three disjoint sets. **Training**: the scenario library\'s healthy missions '
              f'({", ".join(TRAIN_SCENARIOS)}; 900 s each, one seed), one model per vehicle variant, {r["epochs"]} '
-             f'epochs (an LSTM: the best of {RESTARTS} seeds by validation loss). **Development** (for tuning): mission families {", ".join(DEV_FAMILIES)}. **Locked test '
+             f'epochs (an LSTM: the best of {RESTARTS} seeds by validation loss). **Development** (for tuning): '
+             f'mission families {", ".join(DEV_FAMILIES)}. **Locked test '
              f'set** (run to report, never to tune): families {", ".join(LOCKED_FAMILIES)}: other routes '
              f'({LOCKED_ROUTES}), speeds 1.5-2.5 m/s, depths 4-50 m, '
              'sea states up to Hs 2.5 m, currents up to 0.5 m/s; seeds '

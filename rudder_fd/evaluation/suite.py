@@ -34,8 +34,9 @@ LOCKED_SEED: Final[int] = 170_000
 """The seventh locked set (families locked7_*: target pursuit, yo-yo profiles, S-turns), drawn
 before any of its runs was analysed. The sixth (seed 150000, families locked6_*: figure eights,
 spirals, weaving) was spent by moving its families into the development set after its second run
-(its weave failures traced and the isolator changed for them). The fifth (seed 130000, families locked5_*: station orbits, speed work,
-long climbs and dives) was spent by the revert that followed its fourth run. The first (seed 50000, families locked_*) was spent by the fix that
+(its weave failures traced and the isolator changed for them). The fifth (seed 130000, families
+locked5_*: station orbits, speed work, long climbs and dives) was spent by the revert that
+followed its fourth run. The first (seed 50000, families locked_*) was spent by the fix that
 followed its fourth run, the second (seed 70000, families locked2_*) by the training missions
 added after its first run, the third (seed 90000, families locked3_*: expanding squares, depth
 yo-yos, stars) by the development family and pitch-alarm change that followed its fourth run,

@@ -25,6 +25,25 @@ def test_a_lost_blade_explains_its_zero_lift_offset_within_the_lift_ratio():
     assert not strict.fits_lost_blade(-7.2, 4.9, -0.8)
 
 
+def test_a_lost_blade_read_three_times_its_zero_lift_offset_stays_open():
+    """A lost starboard blade of the development set (sailfish210, a zigzag): decided at a
+    2.6 deg command and -0.4 deg inflow with an apparent offset of -5.8 deg, 2.7 times its
+    zero-lift offset. At a ratio of 1.5 it was named a Small deflection at once (the wrong
+    action); at 3 it stays open between the two, and a stuck offset of the other sign is still
+    a deflection at once."""
+    r = resolver()
+    cands = r.decide(1.0, 'starboard', -1, -5.8, 2.55, -0.42, blade_loaded=False)
+    assert set(cands) == {FaultType.BLADE_OFF, FaultType.DEFLECTION}
+    old = resolver(config=ResolutionConfig(lost_blade_ratio=1.5))
+    assert old.decide(1.0, 'starboard', -1, -5.8, 2.55, -0.42, blade_loaded=False) == (FaultType.DEFLECTION,)
+    assert resolver().decide(1.0, 'starboard', 1, 5.8, 2.55, -0.42, blade_loaded=False) == (FaultType.DEFLECTION,)
+
+
+def test_config_checks_the_compensation_ratio():
+    with pytest.raises(ValueError, match='compensation_ratio'):
+        ResolutionConfig(compensation_ratio=0.9)
+
+
 def test_a_large_offset_is_a_deflection_at_once_and_a_small_one_stays_open():
     r = resolver()
     assert r.decide(1.0, 'port', -1, -15.0, 3.0, 0.5, blade_loaded=False) == (FaultType.DEFLECTION,)
@@ -303,18 +322,18 @@ def test_beyond_lost_blade_bounds_a_dead_fins_apparent_offset_by_its_angles_of_a
     the fin had, within the tolerance, or a small one of that sign at most ``lost_blade_ratio``
     times it (roll free: the estimate follows the blade); where the offset is the
     compensation's size (roll held), of the angle the autopilot drives the dead fin to, ``a /
-    (1 - h)``, at most that ratio times it, of either sign (the compensation's sign is a pattern
+    (1 - h)``, at most ``compensation_ratio`` times it, of either sign (the compensation's sign is a pattern
     match's). A decision made while the commands move names a fin only beyond that; where roll
     is free, an offset of the sign no angle gives is beyond it."""
     free = resolver()
-    assert free.beyond_lost_blade('port', -15.0, (-2.0, 2.0))       # 1.5 * 2 + 2.5 = 5.5 deg
+    assert free.beyond_lost_blade('port', -15.0, (-2.0, 2.0))       # large: only within the tolerance
     assert not free.beyond_lost_blade('port', -5.0, (-2.0, 2.0))
     assert not free.beyond_lost_blade('port', -15.0, (-1.0, 14.0))  # zero-lift -14: within 2.5 deg
     assert free.beyond_lost_blade('port', -18.0, (-1.0, 14.0))      # large: only within the tolerance
     assert free.beyond_lost_blade('port', 15.0, (-1.0, 9.0))        # zero-lift offsets -9 .. 1 deg
     assert free.beyond_lost_blade('port', 6.0, (0.0, 7.7))          # of the sign no angle gives
-    assert not free.beyond_lost_blade('port', 6.0, (-2.5, 7.7))     # 1.5 * 2.5 + 2.5 = 6.25: 6 < 10 deg, ...
-    assert free.beyond_lost_blade('port', 6.0, (-1.5, 7.7))         # ... 1.5 * 1.5 + 2.5 = 4.75 < 6
+    assert not free.beyond_lost_blade('port', 6.0, (-2.5, 7.7))     # 3 * 2.5 + 2.5 = 10: 6 < 10 deg, ...
+    assert free.beyond_lost_blade('port', 6.0, (-0.9, 7.7))         # ... 3 * 0.9 + 2.5 = 5.2 < 6
     assert not free.beyond_lost_blade('port', None, (0.0, 0.0))     # no size: it cannot be ruled out
     assert not free.beyond_lost_blade('port', 15.0, (-math.inf, math.inf))   # no angle before: nor can it
     held = TypeResolver(RATE, has_current=True, offset_follows_motion=False, leverage=(0.75,) * 4)

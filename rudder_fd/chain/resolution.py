@@ -94,15 +94,25 @@ class ResolutionConfig:
         offset gets the milder action, so that side needs more); only where the mean angle is
         at least ``min_attack_deg`` (a lost blade near zero angle lacks no lift to follow) and
         never while a jam is a candidate (its residual follows the command, not the angle)
-    lost_blade_ratio, small_offset_deg : an apparent offset smaller than ``small_offset_deg``
-        (deg; the sailfish210 lost blades of the development set showed 4-10 deg, its 15 deg
-        deflections 11-19 deg)
-        may be a lost blade's although it is up to ``lost_blade_ratio`` times larger or smaller
-        than the zero-lift offset ``-(command + inflow)``: the offset is scaled by the vehicle
-        file's nominal lift slope and the inflow comes from nominal geometry, and a real fin's
-        lift at a trim angle of a few degrees (the hull's and the other fins' downwash) is not
-        known better than that. Larger offsets must match the zero-lift one within the
-        tolerance, so a 15 deg stuck offset is a deflection at once
+    lost_blade_ratio, small_offset_deg : where the offset estimate follows the blade (roll
+        free), an apparent offset smaller than ``small_offset_deg`` (deg; the sailfish210 lost
+        blades of the development set showed 4-10 deg, its 15 deg deflections 11-19 deg) may be
+        a lost blade's although it is up to ``lost_blade_ratio`` times larger or smaller than
+        the zero-lift offset ``-(command + inflow)``: the offset is scaled by the vehicle file's
+        nominal lift slope, the inflow comes from nominal geometry and is a slow mean in a turn,
+        and a real fin's lift at a trim angle of a few degrees (the hull's and the other fins'
+        downwash) is not known better than that. Larger offsets must match the zero-lift one
+        within the tolerance, so a 15 deg stuck offset is a deflection at once. 3: at the
+        isolator's first decision the development set's sailfish210 lost blades showed 0.6 to
+        3.1 times their zero-lift offset (remus100's were found by their currents first); at
+        1.5, two of its twelve were named Small deflections at once (the wrong action), at 3
+        none, and the 5 and 10 deg deflections a wider bound leaves open were still named
+        right, up to 2 s later
+    compensation_ratio : where the offset is the size of the autopilot's compensation (roll
+        held, or fin lift unknown), how many times the angle the autopilot drives a dead fin to
+        (``a / (1 - h)``, :meth:`TypeResolver.beyond_lost_blade`) its apparent offset may be.
+        Kept at 1.5: on the development set 3 named no roll-held lost blade more right and
+        delayed sailfish210_roll's 15 deg deflections by 0.4 s (median)
 
     settle_s, follow_s, sweep_deg and follow_sigmas were chosen before measuring (settle_s from
     the isolator's 1.5 s mean window plus the roll's response); the development set then ran
@@ -122,7 +132,8 @@ class ResolutionConfig:
     follow_s: float = 10.0
     sweep_deg: float = 1.0
     follow_sigmas: float = 2.0
-    lost_blade_ratio: float = 1.5
+    lost_blade_ratio: float = 3.0
+    compensation_ratio: float = 1.5
     small_offset_deg: float = 10.0
     residual_highpass_s: float = 5.0
     residual_span_s: float = 30.0
@@ -137,8 +148,9 @@ class ResolutionConfig:
                 raise ValueError(f'ResolutionConfig.{name} must be > 0, got {getattr(self, name)}')
         if not 0 <= self.tolerance_share < 1:
             raise ValueError(f'ResolutionConfig.tolerance_share must be in [0, 1), got {self.tolerance_share}')
-        if not (math.isfinite(self.lost_blade_ratio) and self.lost_blade_ratio >= 1):
-            raise ValueError(f'ResolutionConfig.lost_blade_ratio must be >= 1, got {self.lost_blade_ratio}')
+        for name in ('lost_blade_ratio', 'compensation_ratio'):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 1):
+                raise ValueError(f'ResolutionConfig.{name} must be >= 1, got {getattr(self, name)}')
 
 
 @dataclass
@@ -300,7 +312,7 @@ class TypeResolver:
         a small one of that sign within :meth:`_at_most` (:meth:`fits_lost_blade`): an offset of
         the sign no angle gives is beyond it however small the angles. Where the offset is the
         size of the autopilot's compensation (roll held), its sign comes from matching a
-        pattern, not from a measured moment, so the bound is unsigned: ``lost_blade_ratio``
+        pattern, not from a measured moment, so the bound is unsigned: ``compensation_ratio``
         times the widest angle driven on to ``a / (1 - h)`` (:meth:`_initial`) plus the
         tolerance. False without an offset."""
         if offset_deg is None:
@@ -309,17 +321,18 @@ class TypeResolver:
         tol = self.tolerance(offset_deg)
         if not self.offset_follows_motion:
             widest = max(abs(lo), abs(hi)) / (1.0 - self.leverage[FINS.index(fin)])
-            return abs(offset_deg) > self.config.lost_blade_ratio * widest + tol
+            return abs(offset_deg) > self.config.compensation_ratio * widest + tol
         if lo - tol <= offset_deg <= hi + tol:
             return False
         return not (abs(offset_deg) < self.config.small_offset_deg
                     and self._at_most(offset_deg, hi if offset_deg > 0 else lo))   # the widest on its side
 
-    def _at_most(self, offset_deg: float, zero_lift: float) -> bool:
-        """Of the zero-lift offset's sign and at most :attr:`ResolutionConfig.lost_blade_ratio` times it
-        (plus the tolerance)."""
+    def _at_most(self, offset_deg: float, zero_lift: float, ratio: float | None = None) -> bool:
+        """Of the zero-lift offset's sign and at most ``ratio`` times it (plus the tolerance);
+        ``ratio`` None: :attr:`ResolutionConfig.lost_blade_ratio`."""
+        ratio = self.config.lost_blade_ratio if ratio is None else ratio
         return (offset_deg * zero_lift > 0
-                and abs(offset_deg) <= self.config.lost_blade_ratio * abs(zero_lift) + self.tolerance(offset_deg))
+                and abs(offset_deg) <= ratio * abs(zero_lift) + self.tolerance(offset_deg))
 
     @property
     def decided_at(self) -> float | None:
@@ -480,13 +493,14 @@ class TypeResolver:
             # angle a before and leverage h, and the compensation looks like an offset of
             # -a / (1 - h). That is an upper bound: an axis held without integral action (a PD
             # roll loop) or by the hull's restoring moment answers less, and the integrators
-            # take time. Where the offset has that sign and is no larger (within the lift ratio),
+            # take time. Where the offset has that sign and is no larger (within compensation_ratio),
             # the blade may be gone; the current rules cannot see a blade near zero angle of
             # attack, so it stays open until the blade is seen carrying a load. Without current
             # sensors a lost blade stays possible
             i = FINS.index(fin)
             settled = None if attack_before is None else -attack_before / (1.0 - self.leverage[i])
-            if not self.has_current or settled is None or self._at_most(offset, settled):
+            if (not self.has_current or settled is None
+                    or self._at_most(offset, settled, self.config.compensation_ratio)):
                 cands.add(FaultType.BLADE_OFF)
         elif self.fits_lost_blade(offset, command, flow):    # as if the fin made no lift
             cands.add(FaultType.BLADE_OFF)

@@ -106,8 +106,8 @@ class ResolutionConfig:
         isolator's first decision the development set's sailfish210 lost blades showed 0.6 to
         3.1 times their zero-lift offset (remus100's were found by their currents first); at
         1.5, two of its twelve were named Small deflections at once (the wrong action), at 3
-        none, and the 5 and 10 deg deflections a wider bound leaves open (eight of 64 on the
-        two roll-free variants) were still named right, 0.2-2.8 s later
+        none, and the 5 and 10 deg deflections a wider bound leaves open were still named
+        right, up to 2 s later
     compensation_ratio : where the offset is the size of the autopilot's compensation (roll
         held, or fin lift unknown), how many times the angle the autopilot drives a dead fin to
         (``a / (1 - h)``, :meth:`TypeResolver.beyond_lost_blade`) its apparent offset may be.

@@ -322,8 +322,8 @@ def test_beyond_lost_blade_bounds_a_dead_fins_apparent_offset_by_its_angles_of_a
     the fin had, within the tolerance, or a small one of that sign at most ``lost_blade_ratio``
     times it (roll free: the estimate follows the blade); where the offset is the
     compensation's size (roll held), of the angle the autopilot drives the dead fin to, ``a /
-    (1 - h)``, at most ``compensation_ratio`` times it, of either sign (the compensation's sign is a pattern
-    match's). A decision made while the commands move names a fin only beyond that; where roll
+    (1 - h)``, at most ``compensation_ratio`` times it, of either sign (the compensation's sign
+    is a pattern match's). A decision made while the commands move names a fin only beyond that; where roll
     is free, an offset of the sign no angle gives is beyond it."""
     free = resolver()
     assert free.beyond_lost_blade('port', -15.0, (-2.0, 2.0))       # large: only within the tolerance

@@ -488,6 +488,37 @@ def test_a_new_alarm_on_a_fin_does_not_reopen_its_resolved_fault(trained):
     assert other._typed(130.0, found, tf).type is None
 
 
+def test_a_decision_judges_the_blade_by_its_currents_since_the_change_its_alarm_dated(trained):
+    """The blade-present test starts from the fin's currents since the change the alarm dates: a
+    15 deg stuck offset that the autopilot's compensation brings to a lost blade's zero-lift
+    offset is named at its decision (it was "unresolved" for the test's 2 s window: make demo,
+    15 deg starboard down). Loaded currents from before that change (a healthy blade's, then
+    lost) or an alarm that dates no change leave the verdict open."""
+    from types import SimpleNamespace
+
+    from rudder_fd.chain.isolation import Candidate
+    from rudder_fd.faults import FaultType
+
+    found = Candidate('port', -1, -6.8)               # a lost port blade at 4 deg reads about -4 deg
+    outcome = {}
+    for case in ('loaded since the change', 'loaded before the change', 'not dated'):
+        mon = _monitor(trained)
+        unloaded = mon._unloaded.unloaded_a
+        loaded = unloaded + 10 * max(mon._unloaded.noise_a[2], 1e-3)
+        lost_later = case == 'loaded before the change'
+        for k in range(40):                           # 4 s of ticks; the change 2.5 s before the decision
+            t = 126.0 + 0.1 * k
+            port = loaded if (t < 130.0 - 2.5) == lost_later else unloaded
+            mon._currents.append((t, (unloaded, unloaded, port, unloaded)))
+        tf = SimpleNamespace(commands=np.radians([0.0, 0.0, 4.0, 4.0]), flow=np.radians([0.0, 0.0, 0.1, 0.1]),
+                             currents=np.array([unloaded, unloaded, unloaded if lost_later else loaded, unloaded]))
+        outcome[case] = mon._typed(130.0, found, tf, None if case == 'not dated' else 2.5)
+    assert outcome['loaded since the change'].type is FaultType.DEFLECTION
+    assert outcome['loaded since the change'].t_detect_s == 130.0
+    assert outcome['loaded before the change'].type is None            # unresolved
+    assert outcome['not dated'].type is None
+
+
 def test_an_open_verdict_is_settled_by_its_blade_carrying_a_load_after_its_alarm_dropped(trained):
     """A verdict open between a stuck offset and a lost blade (the autopilot held the deflected
     fin near zero lift) stays latched after its alarm drops; once a manoeuvre loads the blade,

@@ -291,6 +291,25 @@ def test_unloaded_level_evidence_sees_a_trim_load_and_never_a_lost_blade():
     assert len(ev._values) == 1
 
 
+def test_unloaded_level_evidence_starts_from_the_currents_since_the_change():
+    rng = np.random.default_rng(12)
+    noise = (0.011,) * 4
+    ev = UnloadedLevelEvidence(RATE, 0.05, noise)          # 2 s window
+    loaded = [0.12 + rng.normal(0, 0.011) for _ in range(30)]
+    ev.start('port', loaded)                               # 3 s since the change: the last 2 s are kept
+    assert len(ev._values) == ev.ticks and not ev.present
+    assert ev.update('port', 0.12)                         # judged at the decision's first tick
+    short = UnloadedLevelEvidence(RATE, 0.05, noise)
+    short.start('port', [0.12, float('nan')] * 5)          # 1 s since the change, NaN skipped
+    assert len(short._values) == 5
+    assert [short.update('port', 0.12) for _ in range(15)] == [False] * 14 + [True]
+    lost = UnloadedLevelEvidence(RATE, 0.05, noise)
+    lost.start('port', [0.05 + rng.normal(0, 0.011) for _ in range(30)])
+    assert not any(lost.update('port', 0.05 + rng.normal(0, 0.011)) for _ in range(100))
+    lost.start('top', loaded)                              # a new decision drops the old fin's ticks
+    assert lost.fin == 'top' and lost.update('top', 0.12)
+
+
 def test_config_checks_the_lost_blade_ratio():
     with pytest.raises(ValueError, match='lost_blade_ratio'):
         ResolutionConfig(lost_blade_ratio=0.5)

@@ -20,6 +20,7 @@ current model, the autopilot's allocation).
 from __future__ import annotations
 
 import math
+from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from enum import Enum
@@ -356,6 +357,9 @@ class Monitor:
         # the same test for a latched verdict still open after its alarm dropped
         self._unloaded_open = (UnloadedLevelEvidence(cfg.rate_hz, min(load_model.idle_a), load_model.noise_a)
                                if self._unloaded is not None else None)
+        # (t, fin currents) of the last window of ticks: the currents since a change the alarm dates
+        self._currents: deque[tuple[float, tuple[float, ...]]] = deque(
+            maxlen=self._unloaded.ticks if self._unloaded is not None else 1)
         # ((fin, onset), offset (deg)): where the current rules' unresolved finding put a stuck blade
         self._stuck: tuple[tuple[str, float], float] | None = None
         # [(fin, onset), its roll-residual test, the test's verdict]: the same finding's type by motion
@@ -387,6 +391,7 @@ class Monitor:
         self.isolator.reset()
         self.resolver.reset()
         self._reset_blade_evidence()
+        self._currents.clear()
         if self._unloaded_open is not None:
             self._unloaded_open.reset()
 
@@ -456,7 +461,8 @@ class Monitor:
             self.resolver.observe(degrees4(tf.commands), degrees4(tf.flow), roll)
             alarm = self.alarm.update(z)
             if any(alarm[i] for i in DEFLECTION_CHANNELS):
-                found = self.isolator.isolate(self.alarm.fault_window_s(), self.alarm.change_s())
+                change_s = self.alarm.change_s()
+                found = self.isolator.isolate(self.alarm.fault_window_s(), change_s)
                 if (found is not None and found.attack_range_deg is not None
                         and not self.resolver.beyond_lost_blade(found.fin, found.offset_deg, found.attack_range_deg)):
                     # decided while the commands still move: only an offset no lost blade at the
@@ -464,12 +470,14 @@ class Monitor:
                     self.isolator.withdraw()
                     found = None
                 if found is not None:
-                    deflection = self._typed(frame.t, found, tf)
+                    deflection = self._typed(frame.t, found, tf, change_s)
             else:
                 self.isolator.release()
                 self.resolver.release()
                 self._reset_blade_evidence()
                 deflection = self._blade_seen_since(frame.t, tf)
+        if self._unloaded is not None:
+            self._currents.append((frame.t, tuple(float(c) for c in tf.currents)))
         event = current_event
         if event is None or (not event.resolved and deflection is not None and deflection.fin == event.fin):
             event = deflection        # the isolator's verdict on that fin knows more than "unloaded"
@@ -485,8 +493,9 @@ class Monitor:
         if self.on_tick is not None:
             self.on_tick(TickRecord(record.t, _NAN4, _NAN4, _NAN4, _NAN4, (False,) * 4, record))
 
-    def _typed(self, t: float, found: Any, tf: Any) -> FaultEvent:
-        """The isolator's verdict with its fault type, or unresolved among the types the evidence allows."""
+    def _typed(self, t: float, found: Any, tf: Any, change_s: float | None = None) -> FaultEvent:
+        """The isolator's verdict with its fault type, or unresolved among the types the evidence
+        allows; ``change_s``: how long ago the alarm dates the change (None: not dated)."""
         i = FINS.index(found.fin)
         before = self.isolator.attack_before
         latched = self.latch.latched
@@ -494,7 +503,7 @@ class Monitor:
         if same and not latched.resolved and FaultType.BLADE_OFF in latched.candidates:
             before = None     # this alarm's baseline lies inside the open fault: no angle "before" it
         cands = self.resolver.decide(t, found.fin, found.sign, found.offset_deg, math.degrees(tf.commands[i]),
-                                     math.degrees(tf.flow[i]), self._blade_carries(found, tf),
+                                     math.degrees(tf.flow[i]), self._blade_carries(t, found, tf, change_s),
                                      None if before is None else math.degrees(float(before[i])))
         if (len(cands) > 1 and same and latched.resolved and latched.type in cands
                 and (latched.type is not FaultType.DEFLECTION or latched.direction == found.direction)):
@@ -534,13 +543,18 @@ class Monitor:
         if self._unloaded is not None:
             self._unloaded.reset()
 
-    def _blade_carries(self, found: Any, tf: Any) -> bool:
+    def _blade_carries(self, t: float, found: Any, tf: Any, change_s: float | None = None) -> bool:
         """The fin's current shows its blade there: it draws clearly more than an unloaded servo
-        (:class:`~rudder_fd.chain.resolution.UnloadedLevelEvidence`) or carries the load of a
-        deflected blade (:class:`~rudder_fd.chain.resolution.BladeLoadEvidence`)."""
+        (:class:`~rudder_fd.chain.resolution.UnloadedLevelEvidence`; a new decision starts it
+        from the currents since the change the alarm dates, ``change_s`` ago, where it dates one)
+        or carries the load of a deflected blade (:class:`~rudder_fd.chain.resolution.BladeLoadEvidence`)."""
         i = FINS.index(found.fin)
-        if self._unloaded is not None and self._unloaded.update(found.fin, float(tf.currents[i])):
-            return True
+        if self._unloaded is not None:
+            if self._unloaded.fin != found.fin:
+                since = () if change_s is None else [c[i] for s, c in self._currents if t - change_s < s < t]
+                self._unloaded.start(found.fin, since)
+            if self._unloaded.update(found.fin, float(tf.currents[i])):
+                return True
         pair = self._current.pair_evidence(found.fin) if self._current is not None else None
         if pair is None or found.offset_deg is None:
             return self._blade.present

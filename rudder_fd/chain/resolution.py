@@ -586,9 +586,9 @@ class UnloadedLevelEvidence:
     the shipped vehicles). This settles what the load per radian cannot: a deflected fin held
     at its trim angle by an autopilot that holds every axis carries its trim load, a lost
     blade none, at the same command pattern. The test is a sliding median over the last
-    ``window_s`` of the ticks fed since the decision, repeated each tick until it passes
-    (then it stays passed until :meth:`reset`); start transients are not masked, the median
-    keeps their spikes out.
+    ``window_s`` of the ticks fed since the decision, and of those since the change its alarm
+    dates (:meth:`start`), repeated each tick until it passes (then it stays passed until
+    :meth:`reset`); start transients are not masked, the median keeps their spikes out.
 
     Parameters
     ----------
@@ -622,6 +622,15 @@ class UnloadedLevelEvidence:
     def fin(self) -> str | None:
         """The fin being judged, None since :meth:`reset` (nothing fed)."""
         return self._fin
+
+    def start(self, fin: str, since_change_a) -> None:
+        """A new decision on ``fin``: the test starts from its currents since the change its alarm
+        dates (A, oldest first, this tick's excluded; the last ``window_s`` of them are kept). The
+        fault is in them as in the ticks after the decision, so a blade that carried its load
+        from the fault on is seen at the decision instead of ``window_s`` after it."""
+        self.reset()
+        self._fin = fin
+        self._values.extend(v for v in since_change_a if math.isfinite(v))
 
     def update(self, fin: str, current_a: float) -> bool:
         """One tick of ``fin``'s current (A; NaN: no reading). Returns :attr:`present`."""

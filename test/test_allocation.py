@@ -287,44 +287,6 @@ def test_a_fault_during_a_manoeuvre_is_compared_with_the_commands_it_found():
     assert found == {False: ('port', -1), True: ('starboard', 1)}
 
 
-@pytest.mark.parametrize('dated', [False, True])
-def test_a_prompt_alarm_decides_once_the_window_since_the_change_it_dates_is_full(dated):
-    """Roll free: the starboard fin sticks 10 deg up and the pitch loop answers it at once; the
-    alarm comes 2 s later. Its evidence is there since the change the alarm dates, so the
-    decision needs no 1.5 s window after the alarm: it comes on the alarm's first tick, carrying
-    the fin's angles of attack over the baseline and the window (the current rules have not
-    had the window since the alarm: the monitor names it only if no lost blade could show it).
-    Undated, it waits for the window after the alarm and carries none."""
-    from rudder_fd.chain.isolation import estimate_offset_deg
-
-    alloc = fit_allocation(_commands(np.linalg.pinv(moment_basis(D))), D, controls_roll=False)
-    rng = np.random.default_rng(13)
-    base = np.radians([1.0, -1.0, 2.0, 2.0])
-    answered = base + np.radians(10.0) * alloc.compensation()[:, FINS.index('starboard')]
-    roll_res = 1e-3 * 10.0 / estimate_offset_deg(1e-3, 2.0, 'starboard', VEHICLE)
-    z = np.array([0.5, 4.0 * np.sign(roll_res), 0.0, 0.0])
-    iso = Isolator(VEHICLE, alloc, 10.0, IsolationConfig())
-    for _ in range(200):
-        iso.observe(np.zeros(4), 0.0, 2.0, base + rng.normal(0, 0.002, 4), 0.0)
-    for _ in range(20):                                  # the fault, 2 s before the alarm
-        iso.observe(z, roll_res, 2.0, answered + rng.normal(0, 0.002, 4), roll_res)
-    ticks, out = 0, None
-    while out is None and ticks < 30:
-        iso.observe(z, roll_res, 2.0, answered + rng.normal(0, 0.002, 4), roll_res)
-        out = iso.isolate(None, (2.0 + 0.1 * ticks) if dated else None)
-        ticks += 1
-    assert out is not None and (out.fin, out.sign) == ('starboard', 1)
-    assert out.offset_deg == pytest.approx(10.0, abs=1.0)
-    if dated:
-        assert ticks == 1
-        lo, hi = out.attack_range_deg
-        starboard = FINS.index('starboard')
-        assert lo == pytest.approx(min(np.degrees(base[starboard]), np.degrees(answered[starboard])), abs=0.5)
-        assert hi == pytest.approx(max(np.degrees(base[starboard]), np.degrees(answered[starboard])), abs=0.5)
-    else:
-        assert ticks == 15 and out.attack_range_deg is None
-
-
 def test_fins_that_moved_in_the_second_before_the_dated_change_leave_the_steady_baseline():
     """The short window before the dated change is the baseline only where the fins held still
     there (no fin spanning more than ``steady_deg``); a swing there is a manoeuvre, not the

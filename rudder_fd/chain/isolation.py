@@ -194,13 +194,7 @@ def estimate_offset_deg(roll_residual_rad: float, speed_mps: float, fin: str, ve
 class IsolationConfig:
     """Constants of :class:`Isolator` (monitor ticks are converted with the rate).
 
-    window_s : ticks averaged before deciding (s). The window must lie after the change the
-        alarm dates (``change_s`` of :meth:`Isolator.isolate`; without one, after the alarm): a
-        large offset's residual crosses its CUSUM level within a second of the fault, and its
-        evidence (the residual, the autopilot's answer) builds from the fault on, not from the
-        alarm. A decision whose window still holds ticks before the alarm also needs an offset
-        no lost blade could show at the fin's angles of attack there (:class:`Candidate`'s
-        ``attack_range_deg``): the current rules have not yet had time to see the blade
+    window_s : alarm ticks averaged before deciding (s)
     baseline_span_s : command history searched for the pre-alarm baseline (s)
     baseline_window_s : the baseline is the mean command over the latest quasi-steady window
         of this length (no fin spanning more than twice ``steady_deg``) ending at least
@@ -309,10 +303,8 @@ class Candidate:
     offset_deg: float | None
     attack_range_deg: tuple[float, float] | None = None
     """Set only on a decision made while the commands moved along the fin's compensation pattern
-    (:meth:`Isolator._steady`), or on one whose window still holds ticks from before the alarm
-    (after the change it dated, :class:`IsolationConfig`'s ``window_s``): the lowest and
-    highest angle of attack (deg, signed, command plus inflow) the fin had over the baseline
-    and the decision window. A lost blade's apparent
+    (:meth:`Isolator._steady`): the lowest and highest angle of attack (deg, signed, command
+    plus inflow) the fin had over the baseline and the decision window. A lost blade's apparent
     offset follows an angle of attack the fin had, which a moving command has not let settle;
     see :meth:`Isolator.withdraw`."""
 
@@ -417,7 +409,6 @@ class Isolator:
         self._base_roll = (math.nan, math.nan, math.nan)
         self._base_z_roll = 0.0     # mean normalized roll residual over the baseline window
         self._fresh = False       # a decision started over within one alarm: the change it dated is spent
-        self._before_alarm = 0    # ticks from the dated change to the alarm, at most the window
 
     @property
     def attack_before(self) -> np.ndarray | None:
@@ -489,8 +480,6 @@ class Isolator:
         that strikes in a manoeuvre finds the fins away from the steady window's mean. Only the
         first decision of an alarm goes back so: one that starts over (``decide_within_s``)
         takes a fresh baseline before the alarm tick it starts on, as without ``change_s``.
-        The decision window then needs only to lie after the dated change, not after the alarm
-        (:class:`IsolationConfig`'s ``window_s``).
         """
         cfg = self.config
         if self._choice is not None:
@@ -510,7 +499,6 @@ class Isolator:
                 # dates began if that is earlier
                 back = 0 if change_s is None or self._fresh else round(change_s * self._rate_hz)
                 gap = max(self._gap, min(back, self._cmd.maxlen - self._base_n))
-            self._before_alarm = min(back, self._z.maxlen)
             self._base = self._baseline(gap)
             if back > 0 and self._base is not None and not self._running:
                 self._dated_baseline(back + self._dated_margin)
@@ -519,9 +507,7 @@ class Isolator:
             self.release()        # nothing isolated from this alarm: start over with a fresh baseline
             self._fresh = True
             return None
-        if self._ticks + self._before_alarm < self._z.maxlen or len(self._z) < self._z.maxlen:
-            return None           # the window still reaches back before the change
-        if self._base is None:
+        if self._ticks < self._z.maxlen or self._base is None:
             return None           # no trim before the alarm (too soon after a restart): no fin to name
         if self._since_saturated < self._settle or not self._steady():
             self._gated += 1      # a manoeuvre's tick does not count against the decision's time
@@ -563,7 +549,7 @@ class Isolator:
         if offset is not None and abs(offset) < cfg.min_offset_deg:
             return None
         self._choice = (fin, sign)
-        if self._ramping is None and self._ticks >= self._z.maxlen:
+        if self._ramping is None:
             return Candidate(fin, sign, offset)
         i = FINS.index(fin)
         attack = self._recent()[:, i] + np.array(list(self._flow)[-self._z.maxlen:])[:, i]

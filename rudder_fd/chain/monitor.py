@@ -465,9 +465,8 @@ class Monitor:
                 found = self.isolator.isolate(self.alarm.fault_window_s(), change_s)
                 if (found is not None and found.attack_range_deg is not None
                         and not self.resolver.beyond_lost_blade(found.fin, found.offset_deg, found.attack_range_deg)):
-                    # decided while the commands still move, or before the current rules had
-                    # the window since the alarm: only an offset no lost blade at the fin's angles
-                    # of attack could show is named now, the rest once they hold still
+                    # decided while the commands still move: only an offset no lost blade at the
+                    # fin's angles of attack could show is named now, the rest once they hold still
                     self.isolator.withdraw()
                     found = None
                 if found is not None:

@@ -214,22 +214,25 @@ def test_the_sixth_locked_sets_families_fly_their_shapes():
         assert all(4 <= d <= 50 for d in depths) and max(steps) <= 2 * math.pi * 45 / 30 * 5 + 0.3 * 5 + 0.2
 
 
-def test_the_locked_families_fly_their_shapes():
-    """Pursuit: setpoints every 2 s, depths within 4-50 m, new speeds within 1.5-2.5 m/s; sawtooth:
-    the depth ramped at most 0.4 m/s between turn points in 4-15 m and 25-50 m, course changes of
-    20-120 deg; S-turns: the heading ramped at 2-8 deg/s, alternating turn directions. The first
-    locked runs are valid scenarios on every variant."""
-    from rudder_fd.evaluation import suite
-    from rudder_fd.evaluation.runner import run_scenario
+def _steps(sched, key):
+    """(change, time between) of setpoint ``key`` along a schedule; headings wrapped to +-180 deg."""
+    vals = [(p['t_s'], p[key]) for p in sched if key in p]
+    return [((b - a + 180) % 360 - 180 if key == 'heading_deg' else b - a, tb - ta)
+            for (ta, a), (tb, b) in zip(vals, vals[1:])]
 
-    def steps(sched, key):
-        vals = [(p['t_s'], p[key]) for p in sched if key in p]
-        return [((b - a + 180) % 360 - 180 if key == 'heading_deg' else b - a, tb - ta)
-                for (ta, a), (tb, b) in zip(vals, vals[1:])]
+
+def test_the_seventh_locked_sets_families_fly_their_shapes():
+    """The development families dev_pursuit, dev_sawtooth and dev_sturn (the seventh locked
+    set's). Pursuit: setpoints every 2 s, depths within 4-50 m, new speeds within 1.5-2.5 m/s;
+    sawtooth: the depth ramped at most 0.4 m/s between turn points in 4-15 m and 25-50 m, course
+    changes of 20-120 deg; S-turns: the heading ramped at 2-8 deg/s, alternating turn directions."""
+    from rudder_fd.evaluation import suite
+
+    steps = _steps
 
     for seed in range(5):
         rng = np.random.default_rng([seed, 7])
-        mission, env = suite.LOCKED_FAMILIES['locked7_pursuit'](rng, 1800.0)
+        mission, env = suite.DEV_FAMILIES['dev_pursuit'](rng, 1800.0)
         sched = mission['schedule']
         assert env['current']['speed_mps'] <= 0.5 and env['waves']['significant_height_m'] <= 2.5
         assert [p['t_s'] for p in sched[:3]] == [0.0, 2.0, 4.0]
@@ -237,7 +240,7 @@ def test_the_locked_families_fly_their_shapes():
         speeds = [p['speed_mps'] for p in sched if 'speed_mps' in p]
         assert all(1.5 <= v <= 2.5 for v in speeds) and len(speeds) >= 3
 
-        mission, _ = suite.LOCKED_FAMILIES['locked7_sawtooth'](np.random.default_rng([seed, 7]), 1800.0)
+        mission, _ = suite.DEV_FAMILIES['dev_sawtooth'](np.random.default_rng([seed, 7]), 1800.0)
         sched = mission['schedule']
         assert all(abs(d) <= 0.4 + 0.051 and dt == 1.0 for d, dt in steps(sched, "depth_m"))
         depths = np.array([p['depth_m'] for p in sched])
@@ -246,13 +249,52 @@ def test_the_locked_families_fly_their_shapes():
         course = [abs(d) for d, _ in steps(sched, 'heading_deg')]
         assert course and all(19.9 <= d <= 120.1 for d in course)
 
-        mission, _ = suite.LOCKED_FAMILIES['locked7_sturn'](np.random.default_rng([seed, 7]), 1800.0)
+        mission, _ = suite.DEV_FAMILIES['dev_sturn'](np.random.default_rng([seed, 7]), 1800.0)
         sched = mission['schedule']
         turn = steps(sched, 'heading_deg')
         ramps = [d for d, dt in turn if dt == 1.0]
         assert ramps and all(abs(d) <= 8.05 for d in ramps)
         signs = [np.sign(d) for d, dt in turn if dt == 1.0 and d != 0]
         assert len(set(signs)) == 2                                       # turns both ways round
+
+
+def test_the_locked_families_fly_their_shapes():
+    """Slalom: heading swings every 1 s of at most 15 deg about a course (steps no larger than the
+    steepest swing's, 15 deg in 15 s); popup: the depth ramped at most 0.5 m/s between 4-6 m and
+    20-50 m; inspection: heading steps of 3-25 deg and depth steps of at most 4 m, but for
+    repositionings (turns of 60-180 deg); all within 4-50 m and 1.5-2.5 m/s. The first locked
+    runs are valid scenarios on every variant."""
+    import math
+
+    from rudder_fd.evaluation import suite
+    from rudder_fd.evaluation.runner import run_scenario
+
+    for seed in range(5):
+        for family in suite.LOCKED_FAMILIES:
+            mission, env = suite.LOCKED_FAMILIES[family](np.random.default_rng([seed, 7]), 1800.0)
+            sched = mission['schedule']
+            assert env['current']['speed_mps'] <= 0.5 and env['waves']['significant_height_m'] <= 2.5
+            assert all(4 <= p['depth_m'] <= 50 for p in sched if 'depth_m' in p)
+            assert all(1.5 <= p['speed_mps'] <= 2.5 for p in sched if 'speed_mps' in p)
+            assert [p['t_s'] for p in sched] == sorted({p['t_s'] for p in sched})
+
+        mission, _ = suite.LOCKED_FAMILIES['locked8_slalom'](np.random.default_rng([seed, 7]), 1800.0)
+        swings = [d for d, dt in _steps(mission['schedule'], 'heading_deg') if dt == 1.0]
+        assert len(swings) > 300 and max(abs(d) for d in swings) <= 2 * math.pi * 15 / 15 + 0.1
+
+        mission, _ = suite.LOCKED_FAMILIES['locked8_popup'](np.random.default_rng([seed, 7]), 1800.0)
+        sched = mission['schedule']
+        assert all(abs(d) <= 0.5 + 0.051 for d, dt in _steps(sched, 'depth_m'))
+        depths = np.array([p['depth_m'] for p in sched if 'depth_m' in p])
+        turns = depths[1:-1][(np.diff(depths)[:-1] * np.diff(depths)[1:]) <= 0]
+        assert depths.min() <= 6 and all(d <= 6.05 or d >= 19.95 for d in turns)
+
+        mission, _ = suite.LOCKED_FAMILIES['locked8_inspect'](np.random.default_rng([seed, 7]), 1800.0)
+        sched = mission['schedule']
+        turns = [abs(d) for d, _ in _steps(sched, 'heading_deg')]
+        assert all(2.9 <= d <= 25.1 or 59.9 <= d <= 180.0 for d in turns) and sum(d < 25.1 for d in turns) > 20
+        dives = [abs(d) for d, _ in _steps(sched, 'depth_m')]
+        assert sum(0.4 <= d <= 4.05 for d in dives) > 20
 
     for run in suite.fault_runs('locked', suite.FULL_PLANS['locked'])[:12]:
         for config in suite.CONFIGS:
@@ -261,7 +303,7 @@ def test_the_locked_families_fly_their_shapes():
 
 def test_every_fin_and_direction_flies_several_families():
     """A size's runs come in rounds of the 8 fins and directions; round by round a fin and
-    direction goes through the families (11 in the development set, 3 locked): no family twice
+    direction goes through the families (14 in the development set, 3 locked): no family twice
     before every other, none left out of a size with as many rounds as families."""
     from collections import Counter
 

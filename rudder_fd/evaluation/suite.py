@@ -8,7 +8,7 @@ Three sets, disjoint in mission families and in seeds (DESIGN.md, "How results a
 * **dev** -- the development set, for tuning: :data:`DEV_FAMILIES`, seeds from
   :data:`DEV_SEED`;
 * **locked** -- the locked test set, run to report and never to tune: :data:`LOCKED_FAMILIES`
-  (other routes -- target pursuit, yo-yo profiles, S-turns -- speeds
+  (other routes -- slaloms, surfacing for fixes, inspection by small corrections -- speeds
   1.5-2.5 m/s, depths to 50 m, sea states to Hs 2.5 m and currents to 0.5 m/s), seeds from
   :data:`LOCKED_SEED`. When a change is made because of a locked result, the set is spent:
   draw a new one (change :data:`LOCKED_SEED` and the families) and say so in docs/evaluation.md.
@@ -30,9 +30,11 @@ from rudder_fd.fins import FINS
 
 TRAIN_SEED: Final[int] = 101
 DEV_SEED: Final[int] = 10_000
-LOCKED_SEED: Final[int] = 170_000
-"""The seventh locked set (families locked7_*: target pursuit, yo-yo profiles, S-turns), drawn
-before any of its runs was analysed. The sixth (seed 150000, families locked6_*: figure eights,
+LOCKED_SEED: Final[int] = 190_000
+"""The eighth locked set (families locked8_*: slaloms, surfacing for fixes, inspection by small
+corrections), drawn before any of its runs was analysed. The seventh (seed 170000, families
+locked7_*: target pursuit, yo-yo profiles, S-turns) was spent by the revert that followed its
+fourth run, its families moved into the development set. The sixth (seed 150000, families locked6_*: figure eights,
 spirals, weaving) was spent by moving its families into the development set after its second run
 (its weave failures traced and the isolator changed for them). The fifth (seed 130000, families
 locked5_*: station orbits, speed work, long climbs and dives) was spent by the revert that
@@ -382,7 +384,7 @@ def _ou(rng: np.random.Generator, x: float, sd: float, tau_s: float, dt_s: float
     return a * x + sd * math.sqrt(1.0 - a * a) * float(rng.standard_normal())
 
 
-def _locked_pursuit(rng, duration):
+def _dev_pursuit(rng, duration):
     """Pursuit of a moving target: heading and depth setpoints every 2 s follow a random walk (the
     heading rate an Ornstein-Uhlenbeck process of spread 1-4 deg/s and correlation time 10-60 s,
     the depth rate one of 0.1-0.4 m/s and 20-80 s, the depth held within 4-50 m); every 60-300 s
@@ -408,7 +410,7 @@ def _locked_pursuit(rng, duration):
     return _schedule_mission(points), _environment(rng, (0.0, 0.5), (0.0, 2.5))
 
 
-def _locked_sawtooth(rng, duration):
+def _dev_sawtooth(rng, duration):
     """A yo-yo profile: the depth setpoint ramped (every 1 s) at 0.1-0.4 m/s between a shallow
     turn point (4-15 m) and a deep one (25-50 m), drawn anew at each, on straight legs of 150-600 s
     joined by course changes of 20-120 deg; every 2-4 legs a new speed (1.5-2.5 m/s)."""
@@ -438,7 +440,7 @@ def _locked_sawtooth(rng, duration):
     return _schedule_mission(points), _environment(rng, (0.0, 0.5), (0.0, 2.5))
 
 
-def _locked_sturn(rng, duration):
+def _dev_sturn(rng, duration):
     """S-turns: the heading setpoint ramped (every 1 s) at 2-8 deg/s through turns of 30-150 deg,
     each the other way round from the last, with straight runs of 20-120 s between them; a new
     depth (4-50 m) after every 2-5 turns and a new speed (1.5-2.5 m/s) after every 3-6."""
@@ -468,6 +470,107 @@ def _locked_sturn(rng, duration):
         if len(p) > 1:
             points.append(p)
         t += float(rng.uniform(20, 120))
+    return _schedule_mission(points), _environment(rng, (0.0, 0.5), (0.0, 2.5))
+
+
+def _locked_slalom(rng, duration):
+    """Slalom: bursts of 60-240 s in which the heading setpoint (every 1 s) swings about the
+    course by 5-15 deg with a period of 15-40 s, between straight holds of 30-150 s; each burst
+    on a course 0-60 deg from the last, a new depth (4-50 m) after every 2-4 bursts and a new
+    speed (1.5-2.5 m/s) after every 2-5."""
+    course = float(rng.uniform(0, 360))
+    points: list[dict[str, Any]] = [{'t_s': 0.0, 'heading_deg': round(course, 1),
+                                     'depth_m': round(float(rng.uniform(4, 50)), 1),
+                                     'speed_mps': round(float(rng.uniform(1.5, 2.5)), 2)}]
+    t = float(rng.uniform(30, 150))
+    depth_in, speed_in = int(rng.integers(2, 5)), int(rng.integers(2, 6))
+    while t < duration:
+        course = (course + float(rng.uniform(-60, 60))) % 360
+        amplitude, period = float(rng.uniform(5, 15)), float(rng.uniform(15, 40))
+        length = period * max(1, round(float(rng.uniform(60, 240)) / period))    # whole swings: it ends on course
+        start = t
+        while t <= start + length and t < duration:
+            heading = (course + amplitude * math.sin(2 * math.pi * (t - start) / period)) % 360
+            points.append({'t_s': round(t, 1), 'heading_deg': round(heading, 1)})
+            t += 1.0
+        if t >= duration:
+            break
+        depth_in, speed_in = depth_in - 1, speed_in - 1
+        p: dict[str, Any] = {'t_s': round(t, 1), 'heading_deg': round(course, 1)}
+        if depth_in == 0:
+            p['depth_m'] = round(float(rng.uniform(4, 50)), 1)
+            depth_in = int(rng.integers(2, 5))
+        if speed_in == 0:
+            p['speed_mps'] = round(float(rng.uniform(1.5, 2.5)), 2)
+            speed_in = int(rng.integers(2, 6))
+        points.append(p)
+        t += float(rng.uniform(30, 150))
+    return _schedule_mission(points), _environment(rng, (0.0, 0.5), (0.0, 2.5))
+
+
+def _locked_popup(rng, duration):
+    """Surfacing for fixes: cruise at 20-50 m, every 150-500 s a climb (the depth setpoint ramped
+    every 1 s at 0.2-0.5 m/s) to 4-6 m, a hold there of 30-120 s in the waves, a course change of
+    20-120 deg, and a dive at 0.2-0.5 m/s to a new cruise depth; a new speed (1.5-2.5 m/s) at
+    every surfacing."""
+    heading, depth = float(rng.uniform(0, 360)), float(rng.uniform(20, 50))
+    points: list[dict[str, Any]] = [{'t_s': 0.0, 'heading_deg': round(heading, 1), 'depth_m': round(depth, 1),
+                                     'speed_mps': round(float(rng.uniform(1.5, 2.5)), 2)}]
+    t = float(rng.uniform(150, 500))
+
+    def ramp(t: float, depth: float, target: float) -> tuple[float, float]:
+        rate = float(rng.uniform(0.2, 0.5))
+        while abs(target - depth) > 1e-9 and t < duration:
+            depth += math.copysign(min(rate, abs(target - depth)), target - depth)
+            points.append({'t_s': round(t, 1), 'depth_m': round(depth, 1)})
+            t += 1.0
+        return t, depth
+
+    while t < duration:
+        t, depth = ramp(t, depth, float(rng.uniform(4, 6)))
+        t += float(rng.uniform(30, 120))
+        heading = (heading + float(rng.choice((-1, 1))) * float(rng.uniform(20, 120))) % 360
+        points.append({'t_s': round(t, 1), 'heading_deg': round(heading, 1),
+                       'speed_mps': round(float(rng.uniform(1.5, 2.5)), 2)})
+        t, depth = ramp(t + 1.0, depth, float(rng.uniform(20, 50)))
+        t += float(rng.uniform(150, 500))
+    return _schedule_mission(points), _environment(rng, (0.0, 0.5), (0.0, 2.5))
+
+
+def _locked_inspect(rng, duration):
+    """Inspection by small corrections: heading steps of 3-25 deg and depth steps of 0.5-4 m
+    (within 4-50 m), each at its own random times every 8-40 s; every 300-700 s a repositioning
+    (a turn of 60-180 deg and a depth change of 10-30 m at once); every 60-300 s a new speed
+    (1.5-2.5 m/s)."""
+    heading, depth = float(rng.uniform(0, 360)), float(rng.uniform(8, 40))
+    points: list[dict[str, Any]] = [{'t_s': 0.0, 'heading_deg': round(heading, 1), 'depth_m': round(depth, 1),
+                                     'speed_mps': round(float(rng.uniform(1.5, 2.5)), 2)}]
+    next_h, next_d = float(rng.uniform(8, 40)), float(rng.uniform(8, 40))
+    next_move, next_speed = float(rng.uniform(300, 700)), float(rng.uniform(60, 300))
+    t = 1.0
+    while t < duration:
+        p: dict[str, Any] = {'t_s': round(t, 1)}
+        if t >= next_move:
+            heading = (heading + float(rng.choice((-1, 1))) * float(rng.uniform(60, 180))) % 360
+            away = float(rng.uniform(10, 30))
+            depth = depth + away if depth + away <= 50 else depth - away if depth - away >= 4 else float(rng.uniform(4, 50))
+            p['heading_deg'], p['depth_m'] = round(heading, 1), round(depth, 1)
+            next_move = t + float(rng.uniform(300, 700))
+            next_h, next_d = t + float(rng.uniform(8, 40)), t + float(rng.uniform(8, 40))
+        else:
+            if t >= next_h:
+                heading = (heading + float(rng.choice((-1, 1))) * float(rng.uniform(3, 25))) % 360
+                p['heading_deg'] = round(heading, 1)
+                next_h = t + float(rng.uniform(8, 40))
+            if t >= next_d:
+                step = float(rng.choice((-1, 1))) * float(rng.uniform(0.5, 4))
+                depth = depth + step if 4 <= depth + step <= 50 else depth - step
+                p['depth_m'] = round(depth, 1)
+                next_d = t + float(rng.uniform(8, 40))
+        next_speed = _speed_change(rng, p, t, next_speed)
+        if len(p) > 1:
+            points.append(p)
+        t += 1.0
     return _schedule_mission(points), _environment(rng, (0.0, 0.5), (0.0, 2.5))
 
 
@@ -514,7 +617,9 @@ DEV_FAMILIES: Final[dict[str, Family]] = {'dev_schedule': _dev_schedule, 'dev_la
                                           'dev_zigzag': _dev_zigzag, 'dev_rough': _dev_rough, 'dev_transit': _dev_transit,
                                           'dev_racetrack': _dev_racetrack, 'dev_helix': _dev_helix,
                                           'dev_terrain': _dev_terrain, 'dev_eight': _dev_eight,
-                                          'dev_spiral': _dev_spiral, 'dev_weave': _dev_weave}
+                                          'dev_spiral': _dev_spiral, 'dev_weave': _dev_weave,
+                                          'dev_pursuit': _dev_pursuit, 'dev_sawtooth': _dev_sawtooth,
+                                          'dev_sturn': _dev_sturn}
 """dev_zigzag (rough-water zigzags) since the fourth run of the first locked set, dev_rough (hard
 turns with depth and speed changes in waves) since the first run of the second: their false
 alarms had no counterpart here; dev_transit (waypoint transits to 50 m depth in 0.2-0.5 m/s
@@ -527,12 +632,16 @@ dev_eight, dev_spiral and dev_weave are the sixth locked set's (locked6_*), spen
 second run for the same reason: of its failures (jams, lost blades and deflections), most were
 in the weave (13-22 of its 58 runs per variant against 2-9 of 59 in each other family;
 remus100_roll: 7 of 21 15 deg deflections never named, the commands never holding still long
-enough for a baseline), which nothing here resembled."""
-LOCKED_FAMILIES: Final[dict[str, Family]] = {'locked7_pursuit': _locked_pursuit, 'locked7_sawtooth': _locked_sawtooth,
-                                             'locked7_sturn': _locked_sturn}
-LOCKED_ROUTES: Final[str] = ('pursuit of a target on a random walk in heading and depth (setpoints every 2 s), '
-                             'yo-yo depth profiles ramped between 4-15 m and 25-50 m on straight legs, '
-                             'S-turns ramped at 2-8 deg/s with straight runs between')
+enough for a baseline), which nothing here resembled. dev_pursuit, dev_sawtooth and dev_sturn are
+the seventh locked set's (locked7_*), spent by the revert after its fourth run; moved here so its
+failures (5 deg deflections in manoeuvres: 18-25 of 32 per variant against 12-14 of 16 here) can
+be studied."""
+LOCKED_FAMILIES: Final[dict[str, Family]] = {'locked8_slalom': _locked_slalom, 'locked8_popup': _locked_popup,
+                                             'locked8_inspect': _locked_inspect}
+LOCKED_ROUTES: Final[str] = ('slaloms: bursts of short heading swings (5-15 deg, periods of 15-40 s) between straight holds, '
+                             'surfacing for fixes: climbs from 20-50 m to 4-6 m, holds there in the waves and dives back, '
+                             'inspection by small corrections: heading steps of 3-25 deg and depth steps of 0.5-4 m '
+                             'every 8-40 s, with repositionings')
 """The locked families' routes, in words (docs/evaluation.md)."""
 FAMILIES: Final[dict[str, Family]] = {**DEV_FAMILIES, **LOCKED_FAMILIES}
 
@@ -569,7 +678,7 @@ class SetPlan:
 
 
 FULL_PLANS: Final[dict[str, SetPlan]] = {
-    'dev': SetPlan(((15.0, 3), (10.0, 2), (5.0, 2)), 2, 3, 3, 11, 3600.0),     # one healthy hour per family
+    'dev': SetPlan(((15.0, 3), (10.0, 2), (5.0, 2)), 2, 3, 3, 14, 3600.0),     # one healthy hour per family
     'locked': SetPlan(((15.0, 8), (10.0, 4), (5.0, 4)), 4, 6, 6, 10, 3600.0),
 }
 QUICK_PLANS: Final[dict[str, SetPlan]] = {

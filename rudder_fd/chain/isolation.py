@@ -255,6 +255,15 @@ class IsolationConfig:
         whole development set was run. A decision in such a window also needs an offset no
         lost blade could show (:meth:`~rudder_fd.chain.resolution.TypeResolver.beyond_lost_blade`,
         the monitor's check): a zigzag's yaw command lies along a rudder's pattern too
+    hold_s, hold_share, hold_below_deg : a stuck offset keeps its apparent offset, a transient's
+        fades: a decision whose offset estimate is under ``hold_below_deg`` is named only once
+        the estimate has held ``hold_s`` on the same fin and sign, ending at least
+        ``hold_share`` of where it began (the monitor's check,
+        :class:`~rudder_fd.chain.monitor.Monitor`); one that fades sooner is taken back and
+        decided afresh. On the development set's healthy Sailfish-210 flights, the small
+        decisions that became false alarms had estimates falling by 10-40 % within 1 s, while
+        those of 5 deg deflections held or grew. 6 deg: twice ``min_offset_deg``, the
+        estimate's error floor; a larger offset stands by itself (s, share, deg)
     """
 
     window_s: float = 1.5
@@ -273,6 +282,9 @@ class IsolationConfig:
     saturation_settle_s: float = 3.0
     steady_deg: float = 4.0
     ramp_share: float = 0.8
+    hold_s: float = 1.0
+    hold_share: float = 0.9
+    hold_below_deg: float = 6.0
 
     def __post_init__(self) -> None:
         for name in ('window_s', 'baseline_span_s', 'baseline_window_s', 'running_window_s', 'baseline_gap_s',
@@ -287,9 +299,10 @@ class IsolationConfig:
                              'and baseline_gap_s + running_window_s')
         if not 0 <= self.dated_margin_s:
             raise ValueError(f'IsolationConfig.dated_margin_s must be >= 0, got {self.dated_margin_s}')
-        if not 0 <= self.min_offset_deg:
-            raise ValueError(f'IsolationConfig.min_offset_deg must be >= 0, got {self.min_offset_deg}')
-        for name in ('persistence_share', 'fade_ratio', 'ramp_share'):
+        for name in ('min_offset_deg', 'hold_s', 'hold_below_deg'):
+            if not 0 <= getattr(self, name):
+                raise ValueError(f'IsolationConfig.{name} must be >= 0, got {getattr(self, name)}')
+        for name in ('persistence_share', 'fade_ratio', 'ramp_share', 'hold_share'):
             if not 0 <= getattr(self, name) <= 1:
                 raise ValueError(f'IsolationConfig.{name} must be in [0, 1], got {getattr(self, name)}')
 

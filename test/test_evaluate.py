@@ -228,8 +228,6 @@ def test_the_seventh_locked_sets_families_fly_their_shapes():
     changes of 20-120 deg; S-turns: the heading ramped at 2-8 deg/s, alternating turn directions."""
     from rudder_fd.evaluation import suite
 
-    steps = _steps
-
     for seed in range(5):
         rng = np.random.default_rng([seed, 7])
         mission, env = suite.DEV_FAMILIES['dev_pursuit'](rng, 1800.0)
@@ -242,16 +240,16 @@ def test_the_seventh_locked_sets_families_fly_their_shapes():
 
         mission, _ = suite.DEV_FAMILIES['dev_sawtooth'](np.random.default_rng([seed, 7]), 1800.0)
         sched = mission['schedule']
-        assert all(abs(d) <= 0.4 + 0.051 and dt == 1.0 for d, dt in steps(sched, "depth_m"))
+        assert all(abs(d) <= 0.4 + 0.051 and dt == 1.0 for d, dt in _steps(sched, "depth_m"))
         depths = np.array([p['depth_m'] for p in sched])
         turns = depths[1:-1][(np.diff(depths)[:-1] * np.diff(depths)[1:]) < 0]
         assert len(turns) >= 2 and all(4 <= d <= 15.05 or 24.95 <= d <= 50 for d in turns)
-        course = [abs(d) for d, _ in steps(sched, 'heading_deg')]
+        course = [abs(d) for d, _ in _steps(sched, 'heading_deg')]
         assert course and all(19.9 <= d <= 120.1 for d in course)
 
         mission, _ = suite.DEV_FAMILIES['dev_sturn'](np.random.default_rng([seed, 7]), 1800.0)
         sched = mission['schedule']
-        turn = steps(sched, 'heading_deg')
+        turn = _steps(sched, 'heading_deg')
         ramps = [d for d, dt in turn if dt == 1.0]
         assert ramps and all(abs(d) <= 8.05 for d in ramps)
         signs = [np.sign(d) for d, dt in turn if dt == 1.0 and d != 0]

@@ -334,10 +334,15 @@ COMPENSATION_EXCESS: Final[tuple[float, float]] = (1.5, 2.0)
 error and the command noise)."""
 
 
-EXPLAINED_SHARE: Final[float] = 0.5
+EXPLAINED_SHARE: Final[float] = 0.8
 """A fin is named only if its compensation pattern explains this share of the command change's
-squared norm (the change and the pattern at most 45 deg apart; dimensionless). Half, set before
-measuring and measured on the development set only (remus100 wrong fin or direction 12 -> 7)."""
+squared norm (dimensionless): what it leaves unexplained is at most half the size of what it
+explains. A manoeuvre under way moves the other fin pair too, and where it moves it by
+more than that, the pair the fault's answer lies on cannot be told from the manoeuvre's yet:
+the decision waits for the manoeuvre to pass. First half (the change and the pattern at most
+45 deg apart; remus100 wrong fin or direction 12 -> 7 on the development set); 0.8, the
+ramp's share, after per-decision dumps of the development set's wrong-pair 5 deg decisions
+(the pattern they named explained 0.59-0.77 of the change, the right pair's the rest)."""
 
 
 class Isolator:

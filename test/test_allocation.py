@@ -149,6 +149,31 @@ def test_a_fin_whose_pattern_does_not_explain_the_command_change_is_not_named(am
     assert (found if found is None else (found.fin, found.sign)) == expect
 
 
+@pytest.mark.parametrize('other_share, expect', [(0.3, ('bottom', 1)), (0.8, None), (1.25, None)])
+def test_a_change_on_both_fin_pairs_names_no_fin_until_one_pattern_explains_most_of_it(other_share, expect):
+    """Roll free: the bottom fin's 6 deg offset answered along its pattern while a manoeuvre moves
+    the elevators along the port fin's pattern by ``other_share`` of that (of the sign that rolls
+    the vehicle the same way). The rudders' pattern then explains ``1 / (1 + other_share^2)`` of
+    the change: a fin is named only where that is 0.8 or more, never the elevator the manoeuvre
+    moved more."""
+    from rudder_fd.chain.isolation import EXPLAINED_SHARE, estimate_offset_deg
+
+    assert EXPLAINED_SHARE == pytest.approx(0.8)
+    alloc, iso, rng, base = _roll_free_at_trim(seed=11, ticks=120)
+    roll_res = 1e-3 * 6.0 / estimate_offset_deg(1e-3, 2.0, 'bottom', VEHICLE)
+    comp = alloc.compensation()
+    assert iso.polarity[('port', -1)][0] == iso.polarity[('bottom', 1)][0]      # the same roll sign
+    amplitude = np.radians(6.0)
+    answered = (base + amplitude * comp[:, FINS.index('bottom')]
+                - other_share * amplitude * comp[:, FINS.index('port')])
+    z = np.array([0.5, 4.0, 0.0, 3.0])
+    found = None
+    for _ in range(40):
+        iso.observe(z, roll_res, 2.0, answered + rng.normal(0, 0.002, 4), roll_res)
+        found = found or iso.isolate()
+    assert (found if found is None else (found.fin, found.sign)) == expect
+
+
 @pytest.mark.parametrize('fin', FINS)
 def test_a_lost_blade_drives_its_command_to_its_angle_over_one_minus_its_leverage(fin):
     """An autopilot integrating on all three axes, one fin's lift gone: the others take it over and

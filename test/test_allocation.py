@@ -130,23 +130,34 @@ def _roll_free_at_trim(seed: int, ticks: int):
     return alloc, iso, rng, base
 
 
+def _bottom_fin_roll_residual(offset_deg: float) -> float:
+    """The roll residual (rad) the roll balance reads as ``offset_deg`` on the bottom fin at 2 m/s."""
+    from rudder_fd.chain.isolation import estimate_offset_deg
+
+    return 1e-3 * offset_deg / estimate_offset_deg(1e-3, 2.0, 'bottom', VEHICLE)
+
+
+def _first_decision(iso, rng, answered: np.ndarray, roll_res: float, ticks: int = 40):
+    """Feed ``ticks`` of a roll alarm with the commands ``answered`` (plus noise): the first
+    (fin, sign) the isolator names, or None."""
+    z = np.array([0.5, 4.0, 0.0, 3.0])
+    found = None
+    for _ in range(ticks):
+        iso.observe(z, roll_res, 2.0, answered + rng.normal(0, 0.002, 4), roll_res)
+        found = found or iso.isolate()
+    return found if found is None else (found.fin, found.sign)
+
+
 @pytest.mark.parametrize('amplitude_deg, expect', [(25.8, None), (8.0, ('bottom', 1))])
 def test_a_fin_whose_pattern_does_not_explain_the_command_change_is_not_named(amplitude_deg, expect):
     """Roll free: the rudders' common-mode change is a bottom-fin pattern; where it is too large
     for the roll residual's offset (a manoeuvre, or a compensation the allocation underrates)
     no fin is named, not an elevator whose pattern explains none of it."""
-    from rudder_fd.chain.isolation import estimate_offset_deg
-
     alloc, iso, rng, base = _roll_free_at_trim(seed=7, ticks=120)
-    roll_res = 1e-3 * 6.0 / estimate_offset_deg(1e-3, 2.0, 'bottom', VEHICLE)   # the bottom fin's 6 deg offset
+    roll_res = _bottom_fin_roll_residual(6.0)
     pattern = alloc.compensation()[:, FINS.index('bottom')]
     answered = base + np.radians(amplitude_deg) * pattern
-    z = np.array([0.5, 4.0, 0.0, 3.0])
-    found = None
-    for _ in range(40):
-        iso.observe(z, roll_res, 2.0, answered + rng.normal(0, 0.002, 4), roll_res)
-        found = found or iso.isolate()
-    assert (found if found is None else (found.fin, found.sign)) == expect
+    assert _first_decision(iso, rng, answered, roll_res) == expect
 
 
 @pytest.mark.parametrize('other_share, expect', [(0.3, ('bottom', 1)), (0.8, None), (1.25, None)])
@@ -156,22 +167,17 @@ def test_a_change_on_both_fin_pairs_names_no_fin_until_one_pattern_explains_most
     the vehicle the same way). The rudders' pattern then explains ``1 / (1 + other_share^2)`` of
     the change: a fin is named only where that is 0.8 or more, never the elevator the manoeuvre
     moved more."""
-    from rudder_fd.chain.isolation import EXPLAINED_SHARE, estimate_offset_deg
+    from rudder_fd.chain.isolation import EXPLAINED_SHARE
 
     assert EXPLAINED_SHARE == pytest.approx(0.8)
     alloc, iso, rng, base = _roll_free_at_trim(seed=11, ticks=120)
-    roll_res = 1e-3 * 6.0 / estimate_offset_deg(1e-3, 2.0, 'bottom', VEHICLE)
+    roll_res = _bottom_fin_roll_residual(6.0)
     comp = alloc.compensation()
     assert iso.polarity[('port', -1)][0] == iso.polarity[('bottom', 1)][0]      # the same roll sign
     amplitude = np.radians(6.0)
     answered = (base + amplitude * comp[:, FINS.index('bottom')]
                 - other_share * amplitude * comp[:, FINS.index('port')])
-    z = np.array([0.5, 4.0, 0.0, 3.0])
-    found = None
-    for _ in range(40):
-        iso.observe(z, roll_res, 2.0, answered + rng.normal(0, 0.002, 4), roll_res)
-        found = found or iso.isolate()
-    assert (found if found is None else (found.fin, found.sign)) == expect
+    assert _first_decision(iso, rng, answered, roll_res) == expect
 
 
 @pytest.mark.parametrize('fin', FINS)

@@ -379,3 +379,22 @@ def test_a_kept_bag_is_simulated_again_when_the_simulator_changed(tmp_path):
     mcap.write_bytes(b'not a bag')
     simulate(run, CONFIG_BY_NAME['sailfish210'], out)
     assert next(out.glob('*.mcap')).read_bytes() == first   # no stamp: made again
+
+
+def test_a_locked_run_extends_the_earlier_report_s_list_and_warns_where_there_is_none(tmp_path):
+    """The dated list of locked runs is read from the report it extends; a report written to a
+    folder without one starts a new list and says so, never silently."""
+    from rudder_fd.evaluation.runner import Options, _locked_history
+
+    results = {'sets': {'locked': {'run_date': '2026-12-25'}}, 'chain_code': 'c', 'sim_code': 's',
+               'suite_code': 'u'}
+    lines: list[str] = []
+    first = _locked_history(tmp_path / 'evaluation.json', results, Options(), lines.append)
+    assert len(first) == 1 and first[0]['chain_code'] == 'c'
+    assert len(lines) == 1 and 'starts with this one' in lines[0]
+    (tmp_path / 'evaluation.json').write_text(json.dumps({'locked_history': first}), encoding='utf-8')
+    lines.clear()
+    second = _locked_history(tmp_path / 'evaluation.json', results, Options(), lines.append)
+    assert len(second) == 2 and not lines
+    assert _locked_history(tmp_path / 'none.json', {'sets': {'dev': {}}}, Options(), lines.append) == []
+    assert not lines                         # no locked run: nothing to record, nothing to say

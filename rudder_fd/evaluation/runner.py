@@ -401,19 +401,27 @@ def evaluate(options: Options, work: Path, out: Path, log: Callable[[str], None]
         results['sets'][set_name] = summarize_set(set_name, done, configs, table5_config)
         results['sets'][set_name]['run_date'] = datetime.now(timezone.utc).strftime('%Y-%m-%d')
     history_path = out / 'evaluation.json'
-    results['locked_history'] = _locked_history(history_path, results, options)
+    results['locked_history'] = _locked_history(history_path, results, options, log)
     _write_json(history_path, results)
     (out / 'evaluation.md').write_text(markdown(results), encoding='utf-8')
     return results
 
 
-def _locked_history(path: Path, results: dict[str, Any], options: Options) -> list[dict[str, Any]]:
-    """Every dated locked run so far (the locked set is run to report; each run is recorded)."""
+def _locked_history(path: Path, results: dict[str, Any], options: Options,
+                    log: Callable[[str], None] = print) -> list[dict[str, Any]]:
+    """Every dated locked run so far (the locked set is run to report; each run is recorded).
+
+    The list lives in the report ``path`` (``OUT/evaluation.json``) it extends: a locked run
+    written where there is none, or an unreadable one, starts a new list, and says so."""
     try:
         history = list(json.loads(path.read_text(encoding='utf-8')).get('locked_history', []))
+        found = True
     except (OSError, ValueError):
-        history = []
+        history, found = [], False
     if 'locked' in results['sets'] and not options.quick:
+        if not found:
+            log(f'[locked] warning: no readable earlier report at {path}: its list of locked runs '
+                f'starts with this one (write to the folder of the previous report to extend it)')
         history.append({'date': results['sets']['locked']['run_date'], 'chain_code': results['chain_code'],
                         'sim_code': results['sim_code'], 'suite_code': results['suite_code'],
                         'configs': list(options.configs),

@@ -137,10 +137,12 @@ def _bottom_fin_roll_residual(offset_deg: float) -> float:
     return 1e-3 * offset_deg / estimate_offset_deg(1e-3, 2.0, 'bottom', VEHICLE)
 
 
-def _first_decision(iso, rng, answered: np.ndarray, roll_res: float, ticks: int = 40):
-    """Feed ``ticks`` of a roll alarm with the commands ``answered`` (plus noise): the first
-    (fin, sign) the isolator names, or None."""
-    z = np.array([0.5, 4.0, 0.0, 3.0])
+def _first_decision(iso, rng, answered: np.ndarray, roll_res: float, ticks: int = 40,
+                    z: tuple[float, ...] = (0.5, 4.0, 0.0, 3.0)):
+    """Feed ``ticks`` of a roll alarm with the commands ``answered`` (plus noise) and the
+    normalized residuals ``z`` (pitch, roll, yaw acceleration, yaw rate): the first (fin, sign)
+    the isolator names, or None."""
+    z = np.array(z)
     found = None
     for _ in range(ticks):
         iso.observe(z, roll_res, 2.0, answered + rng.normal(0, 0.002, 4), roll_res)
@@ -178,6 +180,60 @@ def test_a_change_on_both_fin_pairs_names_no_fin_until_one_pattern_explains_most
     answered = (base + amplitude * comp[:, FINS.index('bottom')]
                 - other_share * amplitude * comp[:, FINS.index('port')])
     assert _first_decision(iso, rng, answered, roll_res) == expect
+
+
+@pytest.mark.parametrize('offset_deg, pitch, yaw, expect', [
+    (4.5, 0.5, 3.0, ('bottom', 1)),     # the rudders' axis stands out: named
+    (4.5, 3.0, 1.2, ('bottom', 1)),     # both axes move (a third or more on its own): named
+    (4.5, 3.0, 0.5, None),              # only the elevators' axis stands out: a pitch manoeuvre's
+    (4.5, 0.9, 0.1, ('bottom', 1)),     # the other axis not significant: no evidence either way
+    (8.0, 3.0, 0.5, ('bottom', 1)),     # a large offset stands by itself
+])
+def test_a_small_offset_is_not_named_on_a_pair_whose_axis_lies_quiet_while_the_other_stands_out(
+        offset_deg, pitch, yaw, expect):
+    """Roll free: a bottom-fin offset answered along its pattern. Its yaw moment is what the
+    predictor does not expect; where only pitch stands out in the residuals (at least three
+    times yaw, and significant), the rudders' change is taken for a manoeuvre and a small
+    offset waits (AXIS_EVIDENCE)."""
+    from rudder_fd.chain.isolation import AXIS_EVIDENCE
+
+    assert AXIS_EVIDENCE == pytest.approx(3.0)
+    alloc, iso, rng, base = _roll_free_at_trim(seed=5, ticks=120)
+    answered = base + np.radians(offset_deg) * alloc.compensation()[:, FINS.index('bottom')]
+    z = (pitch, 4.0, 0.0, yaw)
+    assert _first_decision(iso, rng, answered, _bottom_fin_roll_residual(offset_deg), z=z) == expect
+
+
+def test_a_small_offset_is_named_once_it_holds_and_taken_back_if_it_fades():
+    """A stuck offset keeps its apparent offset, a transient's fades: a decision under
+    ``hold_below_deg`` is named after ``hold_s`` on one fin and sign if its estimate ended at
+    least ``hold_share`` of where it began (healthy Sailfish-210 yo-yos: estimates of 3-4.5 deg
+    falling 10-40 % within 1 s were named Small deflections); one that fades is withdrawn."""
+    from rudder_fd.chain.isolation import Candidate, OffsetHold
+
+    cfg = IsolationConfig()
+    withdrawn = []
+    hold = OffsetHold(cfg, lambda: withdrawn.append(True))
+    ticks = [100.0 + 0.1 * k for k in range(round(cfg.hold_s * 10) + 1)]
+    # a 5 deg offset whose estimate holds (grows a little): named after hold_s, and from then on
+    assert [hold.admit(t, Candidate('port', 1, 4.0 + 0.01 * k), None) for k, t in enumerate(ticks)] \
+        == [False] * (len(ticks) - 1) + [True]
+    assert hold.admit(ticks[-1] + 0.1, Candidate('port', 1, 3.9), None) and not withdrawn
+    # a transient's estimate falling 25 % in that time: not named, the decision taken back
+    hold.clear()
+    fading = [hold.admit(t, Candidate('starboard', 1, 4.0 - 0.1 * k), None) for k, t in enumerate(ticks)]
+    assert not any(fading) and withdrawn == [True]
+    # another fin or sign starts the hold afresh (named hold_s after its own start)
+    assert not hold.admit(200.0, Candidate('top', 1, 4.0), None)
+    assert not hold.admit(200.1, Candidate('top', -1, -4.0), None)
+    assert not hold.admit(200.1 + cfg.hold_s - 0.05, Candidate('top', -1, -4.0), None)
+    assert hold.admit(200.1 + cfg.hold_s, Candidate('top', -1, -4.0), None)
+    # a large offset, no estimate, or a fin already latched: nothing to hold
+    hold.clear()
+    assert hold.admit(300.0, Candidate('bottom', 1, cfg.hold_below_deg + 0.5), None)
+    assert hold.admit(300.1, Candidate('bottom', 1, None), None)
+    assert hold.admit(300.2, Candidate('bottom', 1, 4.0), 'bottom')
+    assert not hold.admit(300.3, Candidate('bottom', 1, 4.0), 'top')
 
 
 @pytest.mark.parametrize('fin', FINS)

@@ -625,31 +625,3 @@ def test_the_current_rules_open_finding_is_settled_by_the_roll_residual(trained)
     stuck = outcome['stays']
     assert stuck.type is FaultType.DEFLECTION and stuck.fin == 'starboard'
     assert stuck.direction == direction_of('starboard', -1) and stuck.offset_deg_est == pytest.approx(-5.0, abs=1.1)
-
-
-def test_a_small_offset_is_named_once_it_holds_and_taken_back_if_it_fades(trained):
-    """A stuck offset keeps its apparent offset, a transient's fades: a decision under
-    ``hold_below_deg`` is named after ``hold_s`` on one fin and sign if its estimate ended at
-    least ``hold_share`` of where it began (healthy Sailfish-210 yo-yos: estimates of 3-4.5 deg
-    falling 10-40 % within 1 s were named Small deflections); one that fades is withdrawn."""
-    from rudder_fd.chain.isolation import Candidate
-
-    mon = _monitor(trained)
-    cfg = mon.config.isolation
-    withdrawn = []
-    mon.isolator.withdraw = lambda: withdrawn.append(True)
-    ticks = [100.0 + 0.1 * k for k in range(round(cfg.hold_s * 10) + 1)]
-    # a 5 deg offset whose estimate holds (grows a little): named after hold_s, and from then on
-    assert [mon._offset_held(t, Candidate('port', 1, 4.0 + 0.01 * k)) for k, t in enumerate(ticks)] \
-        == [False] * (len(ticks) - 1) + [True]
-    assert mon._offset_held(ticks[-1] + 0.1, Candidate('port', 1, 3.9)) and not withdrawn
-    # a transient's estimate falling 25 % in that time: not named, the decision taken back
-    mon._hold = None
-    fading = [mon._offset_held(t, Candidate('starboard', 1, 4.0 - 0.1 * k)) for k, t in enumerate(ticks)]
-    assert not any(fading) and withdrawn == [True] and mon._hold is None
-    # another fin or sign starts the hold afresh; a large offset stands by itself
-    assert not mon._offset_held(200.0, Candidate('top', 1, 4.0))
-    assert not mon._offset_held(200.1, Candidate('top', -1, -4.0))
-    assert mon._hold[0] == ('top', -1) and mon._hold[1] == 200.1
-    assert mon._offset_held(200.2, Candidate('bottom', 1, cfg.hold_below_deg + 0.5))
-    assert mon._offset_held(200.3, Candidate('bottom', 1, None))          # no estimate: nothing to hold

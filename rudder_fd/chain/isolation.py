@@ -20,7 +20,10 @@ Where the evidence lies depends on what the autopilot holds:
   is compared with it. The sign with which a held axis shows in the predictor's residuals
   depends on what the model learned from closed-loop data, so those signs decide nothing in
   :class:`Isolator` (:func:`isolate`, the paper's sign-table rule, is not used by it): an
-  alarm with no trim before it to compare the commands with names no fin.
+  alarm with no trim before it to compare the commands with names no fin. Their *size* still
+  says on which held axis something went unexpected: a small offset named on one fin pair
+  needs its axis not to lie quiet while the other pair's axis stands out
+  (:data:`AXIS_EVIDENCE`).
 
 :class:`Isolator` runs this per tick once a deflection alarm is up; its constants are the
 named fields of :class:`IsolationConfig`.
@@ -258,8 +261,8 @@ class IsolationConfig:
     hold_s, hold_share, hold_below_deg : a stuck offset keeps its apparent offset, a transient's
         fades: a decision whose offset estimate is under ``hold_below_deg`` is named only once
         the estimate has held ``hold_s`` on the same fin and sign, ending at least
-        ``hold_share`` of where it began (the monitor's check,
-        :class:`~rudder_fd.chain.monitor.Monitor`); one that fades sooner is taken back and
+        ``hold_share`` of where it began (:class:`OffsetHold`, run by the monitor); one that
+        fades sooner is taken back and
         decided afresh. On the development set's healthy Sailfish-210 flights, the small
         decisions that became false alarms had estimates falling by 10-40 % within 1 s, while
         those of 5 deg deflections held or grew. 6 deg: twice ``min_offset_deg``, the
@@ -326,7 +329,20 @@ class Candidate:
         return direction_of(self.fin, self.sign)
 
 
-I_ROLL = 1   # the roll residual channel (rudder_fd.chain.threshold.CHANNELS)
+I_PITCH, I_ROLL, I_YAW_ACC, I_YAW_RATE = range(4)   # residual channels (rudder_fd.chain.threshold.CHANNELS)
+
+AXIS_EVIDENCE: Final[float] = 3.0
+"""A decision whose offset estimate is under ``hold_below_deg`` is not named on a fin whose own
+held axis (pitch or yaw, from the fin geometry) shows a mean normalized residual under a third
+of the other axis's, where that one is significant (dimensionless ratio). A fin's offset pushes
+its own axis, which the predictor, fed the commands, does not expect; a manoeuvre on the other
+axis that the predictor follows less well moves the other pair's commands and that axis's
+residual. Only the residuals' magnitudes count: their signs on a held axis follow the closed
+loop. Development set, 5-15 deg deflections of the four variants, the first three decisions
+after each onset: the ratio held in 9 runs for a decision on the wrong fin pair and in 3 for
+one on the right pair (two of those 15 deg, which the size limit spares). 3 chosen before
+measuring outcomes (2 caught the right pair in 8 runs). For an X layout every fin acts on both
+axes alike and the test never holds a decision."""
 
 COMPENSATION_EXCESS: Final[tuple[float, float]] = (1.5, 2.0)
 """(share, deg): the command change attributed to a stuck offset is at most ``share * |offset|
@@ -341,8 +357,55 @@ explains. A manoeuvre under way moves the other fin pair too, and where it moves
 more than that, the pair the fault's answer lies on cannot be told from the manoeuvre's yet:
 the decision waits for the manoeuvre to pass. First half (the change and the pattern at most
 45 deg apart; remus100 wrong fin or direction 12 -> 7 on the development set); 0.8, the
-ramp's share, after per-decision dumps of the development set's wrong-pair 5 deg decisions
-(the pattern they named explained 0.59-0.77 of the change, the right pair's the rest)."""
+ramp's share, after per-decision dumps of six of the development set's wrong-pair 5 deg
+decisions (the pattern they named explained 0.59-0.77 of the change in three, 0.82-0.91 in
+the other three)."""
+
+
+class OffsetHold:
+    """The hold of a small decision (:class:`IsolationConfig` ``hold_s``, ``hold_share``,
+    ``hold_below_deg``): a stuck offset keeps its apparent offset, a transient's fades.
+
+    :meth:`admit` each decision the isolator returns; a small one is named only once its
+    estimate has held ``hold_s`` on the same fin and sign, ending at least ``hold_share`` of
+    where it began. One that fades is taken back (``on_fade``, the isolator's
+    :meth:`Isolator.withdraw`) and decided afresh. A fin already latched, or held once since
+    :meth:`clear`, needs no more.
+    """
+
+    def __init__(self, config: IsolationConfig, on_fade: Callable[[], None]) -> None:
+        self.config = config
+        self._on_fade = on_fade
+        self.clear()
+
+    def clear(self) -> None:
+        """Forget the hold in progress (the alarm dropped, or a restart of time)."""
+        self._key: tuple[str, int] | None = None
+        self._since = math.nan      # when the estimate on this fin and sign began (s)
+        self._start = math.nan      # its size then (deg)
+        self._held = False
+
+    def admit(self, t: float, found: Candidate, latched_fin: str | None) -> bool:
+        """Whether ``found`` (decided at time ``t``, s) may be named now; ``latched_fin``: the fin
+        of the latched fault, if any."""
+        cfg = self.config
+        if (found.offset_deg is None or abs(found.offset_deg) >= cfg.hold_below_deg
+                or latched_fin == found.fin):
+            return True
+        key = (found.fin, found.sign)
+        if self._key != key:
+            self._key, self._since, self._start, self._held = key, t, abs(found.offset_deg), False
+            return cfg.hold_s == 0.0
+        if self._held:
+            return True
+        if t - self._since < cfg.hold_s - 1e-9:
+            return False
+        if abs(found.offset_deg) >= cfg.hold_share * self._start:
+            self._held = True
+            return True
+        self.clear()
+        self._on_fade()
+        return False
 
 
 class Isolator:
@@ -379,6 +442,9 @@ class Isolator:
         self._series = 0
         self._roll_row = allocation.basis[0] / max(float(np.linalg.norm(allocation.basis[0])), 1e-12)
         self._pitch_row = np.asarray(allocation.basis[1], dtype=float)
+        # (4, 2): per fin, the share of its held-axis moment on pitch and on yaw (magnitudes)
+        axes = np.abs(np.asarray(allocation.basis, dtype=float)[1:3].T)
+        self._axis_share = axes / np.maximum(axes.sum(axis=1, keepdims=True), 1e-12)
         self._demand_of = np.linalg.pinv(np.asarray(allocation.basis, dtype=float).T)   # (3, 4): commands -> demand
         self._max_rad = math.radians(vehicle.fins.max_deg)
         self._gap = round(cfg.baseline_gap_s * rate_hz)
@@ -566,6 +632,8 @@ class Isolator:
         offset = self._offset(fin, sign, amplitude)
         if offset is not None and abs(offset) < cfg.min_offset_deg:
             return None
+        if (offset is None or abs(offset) < cfg.hold_below_deg) and self._other_axis(fin, zbar):
+            return None           # the change lies on this pair, the unexpected motion on the other
         self._choice = (fin, sign)
         if self._ramping is None:
             return Candidate(fin, sign, offset)
@@ -681,6 +749,17 @@ class Isolator:
         total = float(change @ change)
         rest = change - amplitude * sign * self.compensation[:, FINS.index(fin)]
         return total <= 0 or 1.0 - float(rest @ rest) / total >= share
+
+    def _other_axis(self, fin: str, zbar: np.ndarray) -> bool:
+        """Whether the decision window's residuals point away from ``fin``'s held axis
+        (:data:`AXIS_EVIDENCE`): the other axis's mean normalized residual is significant and
+        at least that many times this fin's own."""
+        pitch = abs(float(zbar[I_PITCH]))
+        yaw = max(abs(float(zbar[I_YAW_ACC])), abs(float(zbar[I_YAW_RATE])))
+        share = self._axis_share[FINS.index(fin)]
+        own = share[0] * pitch + share[1] * yaw
+        other = share[1] * pitch + share[0] * yaw
+        return other >= self.config.significance and other >= AXIS_EVIDENCE * own
 
     def _window_speed(self) -> float:
         """Mean speed over the decision window (m/s; NaN before any tick of this series)."""

@@ -34,7 +34,7 @@ from rudder_fd.chain.current_model import CurrentLoadModel
 from rudder_fd.chain.detectors import CusumDetector, PersistenceDetector, ShiftDetector
 from rudder_fd.chain.diagnosis import ACTION, LEVEL_OF, SEVERITY, DiagnosisLatch, FaultEvent, FaultLevel, FaultType
 from rudder_fd.chain.features import FeatureFrontEnd
-from rudder_fd.chain.isolation import IsolationConfig, Isolator
+from rudder_fd.chain.isolation import IsolationConfig, Isolator, OffsetHold
 from rudder_fd.chain.residuals import Predictor, ResidualEngine
 from rudder_fd.chain.resolution import (BladeLoadEvidence, ResidualEvidence, TypeResolver, UnloadedLevelEvidence,
                                       degrees4)
@@ -351,7 +351,7 @@ class Monitor:
                                      offset_follows_motion=not self.allocation.active[0] and vehicle.has_lift,
                                      leverage=self.allocation.leverage())
         self.latch = DiagnosisLatch(clear_s=cfg.clear_s)
-        self._hold: list[Any] | None = None     # [(fin, sign), since, |offset| then, held]: _offset_held
+        self._hold = OffsetHold(cfg.isolation, self.isolator.withdraw)
         self._blade = BladeLoadEvidence(cfg.rate_hz)
         self._unloaded = (UnloadedLevelEvidence(cfg.rate_hz, min(load_model.idle_a), load_model.noise_a)
                           if self._current is not None and load_model is not None else None)
@@ -391,7 +391,7 @@ class Monitor:
         self._suspend()
         self.isolator.reset()
         self.resolver.reset()
-        self._hold = None
+        self._hold.clear()
         self._reset_blade_evidence()
         self._currents.clear()
         if self._unloaded_open is not None:
@@ -471,12 +471,13 @@ class Monitor:
                     # fin's angles of attack could show is named now, the rest once they hold still
                     self.isolator.withdraw()
                     found = None
-                if found is not None and not self._offset_held(frame.t, found):
+                latched = self.latch.latched
+                if found is not None and not self._hold.admit(frame.t, found, None if latched is None else latched.fin):
                     found = None
                 if found is not None:
                     deflection = self._typed(frame.t, found, tf, change_s)
             else:
-                self._hold = None
+                self._hold.clear()
                 self.isolator.release()
                 self.resolver.release()
                 self._reset_blade_evidence()
@@ -497,33 +498,6 @@ class Monitor:
         tick goes missing, so a gap is STALE ticks offline as live."""
         if self.on_tick is not None:
             self.on_tick(TickRecord(record.t, _NAN4, _NAN4, _NAN4, _NAN4, (False,) * 4, record))
-
-    def _offset_held(self, t: float, found: Any) -> bool:
-        """Whether the isolator's decision ``found`` may be named now: a small offset estimate
-        (under ``hold_below_deg``) must first hold ``hold_s`` on its fin and sign, ending at
-        least ``hold_share`` of where it began (a stuck offset keeps its offset, a transient's
-        fades); one that fades is taken back, and the isolator decides afresh. A fin already
-        latched, or held once in this alarm, needs no more."""
-        cfg = self.config.isolation
-        key = (found.fin, found.sign)
-        latched = self.latch.latched
-        if (found.offset_deg is None or abs(found.offset_deg) >= cfg.hold_below_deg
-                or (latched is not None and latched.fin == found.fin)):
-            return True
-        hold = self._hold
-        if hold is None or hold[0] != key:
-            self._hold = [key, t, abs(found.offset_deg), False]
-            return cfg.hold_s == 0.0
-        if hold[3]:
-            return True
-        if t - hold[1] < cfg.hold_s - 1e-9:
-            return False
-        if abs(found.offset_deg) >= cfg.hold_share * hold[2]:
-            hold[3] = True
-            return True
-        self._hold = None
-        self.isolator.withdraw()
-        return False
 
     def _typed(self, t: float, found: Any, tf: Any, change_s: float | None = None) -> FaultEvent:
         """The isolator's verdict with its fault type, or unresolved among the types the evidence

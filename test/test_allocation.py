@@ -130,11 +130,11 @@ def _roll_free_at_trim(seed: int, ticks: int):
     return alloc, iso, rng, base
 
 
-def _bottom_fin_roll_residual(offset_deg: float) -> float:
-    """The roll residual (rad) the roll balance reads as ``offset_deg`` on the bottom fin at 2 m/s."""
+def _bottom_fin_roll_residual(offset_deg: float, fin: str = 'bottom') -> float:
+    """The roll residual (rad) the roll balance reads as ``offset_deg`` on ``fin`` at 2 m/s."""
     from rudder_fd.chain.isolation import estimate_offset_deg
 
-    return 1e-3 * offset_deg / estimate_offset_deg(1e-3, 2.0, 'bottom', VEHICLE)
+    return 1e-3 * offset_deg / estimate_offset_deg(1e-3, 2.0, fin, VEHICLE)
 
 
 def _first_decision(iso, rng, answered: np.ndarray, roll_res: float, ticks: int = 40,
@@ -179,61 +179,50 @@ def test_a_change_on_both_fin_pairs_names_no_fin_until_one_pattern_explains_most
     amplitude = np.radians(6.0)
     answered = (base + amplitude * comp[:, FINS.index('bottom')]
                 - other_share * amplitude * comp[:, FINS.index('port')])
-    assert _first_decision(iso, rng, answered, roll_res) == expect
+    # pitch and yaw residuals alike: no axis evidence either way (AXIS_EVIDENCE), the share decides
+    assert _first_decision(iso, rng, answered, roll_res, z=(3.0, 4.0, 0.0, 3.0)) == expect
 
 
-@pytest.mark.parametrize('offset_deg, pitch, yaw, expect', [
-    (4.5, 0.5, 3.0, ('bottom', 1)),     # the rudders' axis stands out: named
-    (4.5, 3.0, 1.2, ('bottom', 1)),     # both axes move (a third or more on its own): named
-    (4.5, 3.0, 0.5, None),              # only the elevators' axis stands out: a pitch manoeuvre's
-    (4.5, 0.9, 0.1, ('bottom', 1)),     # the other axis not significant: no evidence either way
-    (8.0, 3.0, 0.5, ('bottom', 1)),     # a large offset stands by itself
+@pytest.mark.parametrize('fin, offset_deg, z, expect', [
+    ('bottom', 4.5, (0.5, 4.0, 0.0, 3.0), ('bottom', 1)),   # the rudders' axis stands out: named
+    ('bottom', 4.5, (0.5, 4.0, 3.0, 0.0), ('bottom', 1)),   # yaw acceleration counts as yaw rate does
+    ('bottom', 4.5, (3.0, 4.0, 0.0, 1.2), ('bottom', 1)),   # both axes move (over a third on its own)
+    ('bottom', 4.5, (3.0, 4.0, 0.0, 0.5), None),            # only the elevators' axis: a pitch manoeuvre's
+    ('bottom', 4.5, (0.9, 4.0, 0.0, 0.1), ('bottom', 1)),   # the other axis not significant
+    ('bottom', 8.0, (3.0, 4.0, 0.0, 0.5), ('bottom', 1)),   # a large offset stands by itself
+    ('port', 4.5, (3.0, 4.0, 0.0, 0.5), ('port', 1)),       # an elevator: its own axis is pitch
+    ('port', 4.5, (0.5, 4.0, 0.4, 3.0), None),              # only yaw stands out: a turn's
 ])
 def test_a_small_offset_is_not_named_on_a_pair_whose_axis_lies_quiet_while_the_other_stands_out(
-        offset_deg, pitch, yaw, expect):
-    """Roll free: a bottom-fin offset answered along its pattern. Its yaw moment is what the
-    predictor does not expect; where only pitch stands out in the residuals (at least three
-    times yaw, and significant), the rudders' change is taken for a manoeuvre and a small
-    offset waits (AXIS_EVIDENCE)."""
+        fin, offset_deg, z, expect):
+    """Roll free: an offset on ``fin`` answered along its pattern. Its moment on the fin's own
+    held axis (yaw for a rudder, pitch for an elevator) is what the predictor does not expect;
+    where only the other axis stands out in the residuals (at least three times this one, and
+    significant), the change is taken for a manoeuvre and a small offset is not named
+    (AXIS_EVIDENCE)."""
     from rudder_fd.chain.isolation import AXIS_EVIDENCE
 
     assert AXIS_EVIDENCE == pytest.approx(3.0)
     alloc, iso, rng, base = _roll_free_at_trim(seed=5, ticks=120)
-    answered = base + np.radians(offset_deg) * alloc.compensation()[:, FINS.index('bottom')]
-    z = (pitch, 4.0, 0.0, yaw)
-    assert _first_decision(iso, rng, answered, _bottom_fin_roll_residual(offset_deg), z=z) == expect
+    answered = base + np.radians(offset_deg) * alloc.compensation()[:, FINS.index(fin)]
+    roll_res = _bottom_fin_roll_residual(offset_deg, fin)
+    z = (z[0], float(np.sign(roll_res)) * z[1], z[2], z[3])       # the roll residual's own sign
+    assert _first_decision(iso, rng, answered, roll_res, z=z) == expect
 
 
-def test_a_small_offset_is_named_once_it_holds_and_taken_back_if_it_fades():
-    """A stuck offset keeps its apparent offset, a transient's fades: a decision under
-    ``hold_below_deg`` is named after ``hold_s`` on one fin and sign if its estimate ended at
-    least ``hold_share`` of where it began (healthy Sailfish-210 yo-yos: estimates of 3-4.5 deg
-    falling 10-40 % within 1 s were named Small deflections); one that fades is withdrawn."""
-    from rudder_fd.chain.isolation import Candidate, OffsetHold
-
-    cfg = IsolationConfig()
-    withdrawn = []
-    hold = OffsetHold(cfg, lambda: withdrawn.append(True))
-    ticks = [100.0 + 0.1 * k for k in range(round(cfg.hold_s * 10) + 1)]
-    # a 5 deg offset whose estimate holds (grows a little): named after hold_s, and from then on
-    assert [hold.admit(t, Candidate('port', 1, 4.0 + 0.01 * k), None) for k, t in enumerate(ticks)] \
-        == [False] * (len(ticks) - 1) + [True]
-    assert hold.admit(ticks[-1] + 0.1, Candidate('port', 1, 3.9), None) and not withdrawn
-    # a transient's estimate falling 25 % in that time: not named, the decision taken back
-    hold.clear()
-    fading = [hold.admit(t, Candidate('starboard', 1, 4.0 - 0.1 * k), None) for k, t in enumerate(ticks)]
-    assert not any(fading) and withdrawn == [True]
-    # another fin or sign starts the hold afresh (named hold_s after its own start)
-    assert not hold.admit(200.0, Candidate('top', 1, 4.0), None)
-    assert not hold.admit(200.1, Candidate('top', -1, -4.0), None)
-    assert not hold.admit(200.1 + cfg.hold_s - 0.05, Candidate('top', -1, -4.0), None)
-    assert hold.admit(200.1 + cfg.hold_s, Candidate('top', -1, -4.0), None)
-    # a large offset, no estimate, or a fin already latched: nothing to hold
-    hold.clear()
-    assert hold.admit(300.0, Candidate('bottom', 1, cfg.hold_below_deg + 0.5), None)
-    assert hold.admit(300.1, Candidate('bottom', 1, None), None)
-    assert hold.admit(300.2, Candidate('bottom', 1, 4.0), 'bottom')
-    assert not hold.admit(300.3, Candidate('bottom', 1, 4.0), 'top')
+def test_an_x_layout_is_never_held_by_the_axis_evidence():
+    """Every fin of an X layout acts on pitch and yaw alike: its own axis is the other's too,
+    so no residual pattern can say that it lies on the other pair's axis."""
+    fins = dataclasses.replace(VEHICLE.fins, layout='x')
+    vehicle = dataclasses.replace(VEHICLE, fins=fins)
+    d = fins.moment_directions()
+    alloc = fit_allocation(_commands(np.linalg.pinv(moment_basis(d))), d, controls_roll=False)
+    iso = Isolator(vehicle, alloc, 10.0, IsolationConfig())
+    cross = Isolator(VEHICLE, fit_allocation(_commands(np.linalg.pinv(moment_basis(D))), D, controls_roll=False),
+                     10.0, IsolationConfig())
+    pitch_only, yaw_only = np.array([5.0, 4.0, 0.0, 0.0]), np.array([0.0, 4.0, 5.0, 5.0])
+    assert cross._other_axis('top', pitch_only) and cross._other_axis('port', yaw_only)
+    assert not any(iso._other_axis(fin, z) for fin in FINS for z in (pitch_only, yaw_only))
 
 
 @pytest.mark.parametrize('fin', FINS)

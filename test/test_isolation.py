@@ -193,3 +193,36 @@ def test_offset_estimate_validates():
                                                                     lift_slope_per_rad=None))
     assert estimate_offset_deg(0.05, 2.0, 'top', no_lift) is None
     assert moment_per_rad(no_lift, 2.0) is None
+
+
+def test_a_small_offset_is_named_once_it_holds_and_taken_back_if_it_fades():
+    """A stuck offset keeps its apparent offset, a transient's fades: a decision under
+    ``hold_below_deg`` is named after ``hold_s`` on one fin and sign if its estimate ended at
+    least ``hold_share`` of where it began (healthy Sailfish-210 yo-yos: estimates of 3-4.5 deg
+    falling 10-40 % within 1 s were named Small deflections); one that fades is withdrawn."""
+    from rudder_fd.chain.isolation import Candidate, IsolationConfig, OffsetHold
+
+    cfg = IsolationConfig()
+    withdrawn = []
+    hold = OffsetHold(cfg, lambda: withdrawn.append(True))
+    ticks = [100.0 + 0.1 * k for k in range(round(cfg.hold_s * 10) + 1)]
+    # a 5 deg offset whose estimate holds (grows a little): named after hold_s, and from then on
+    assert [hold.admit(t, Candidate('port', 1, 4.0 + 0.01 * k), None) for k, t in enumerate(ticks)] \
+        == [False] * (len(ticks) - 1) + [True]
+    assert hold.admit(ticks[-1] + 0.1, Candidate('port', 1, 3.9), None) and not withdrawn
+    # a transient's estimate falling 25 % in that time: not named, the decision taken back
+    hold.clear()
+    fading = [hold.admit(t, Candidate('starboard', 1, 4.0 - 0.1 * k), None) for k, t in enumerate(ticks)]
+    assert not any(fading) and withdrawn == [True]
+    assert not hold.admit(ticks[-1] + 0.1, Candidate('starboard', 1, 3.0), None) and withdrawn == [True]
+    # another fin or sign starts the hold afresh (named hold_s after its own start)
+    assert not hold.admit(200.0, Candidate('top', 1, 4.0), None)
+    assert not hold.admit(200.1, Candidate('top', -1, -4.0), None)
+    assert not hold.admit(200.1 + cfg.hold_s - 0.05, Candidate('top', -1, -4.0), None)
+    assert hold.admit(200.1 + cfg.hold_s, Candidate('top', -1, -4.0), None)
+    # a large offset, no estimate, or a fin already latched: nothing to hold
+    hold.clear()
+    assert hold.admit(300.0, Candidate('bottom', 1, cfg.hold_below_deg + 0.5), None)
+    assert hold.admit(300.1, Candidate('bottom', 1, None), None)
+    assert hold.admit(300.2, Candidate('bottom', 1, 4.0), 'bottom')
+    assert not hold.admit(300.3, Candidate('bottom', 1, 4.0), 'top')

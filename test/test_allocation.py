@@ -130,7 +130,7 @@ def _roll_free_at_trim(seed: int, ticks: int):
     return alloc, iso, rng, base
 
 
-def _bottom_fin_roll_residual(offset_deg: float, fin: str = 'bottom') -> float:
+def _fin_roll_residual(offset_deg: float, fin: str = 'bottom') -> float:
     """The roll residual (rad) the roll balance reads as ``offset_deg`` on ``fin`` at 2 m/s."""
     from rudder_fd.chain.isolation import estimate_offset_deg
 
@@ -156,7 +156,7 @@ def test_a_fin_whose_pattern_does_not_explain_the_command_change_is_not_named(am
     for the roll residual's offset (a manoeuvre, or a compensation the allocation underrates)
     no fin is named, not an elevator whose pattern explains none of it."""
     alloc, iso, rng, base = _roll_free_at_trim(seed=7, ticks=120)
-    roll_res = _bottom_fin_roll_residual(6.0)
+    roll_res = _fin_roll_residual(6.0)
     pattern = alloc.compensation()[:, FINS.index('bottom')]
     answered = base + np.radians(amplitude_deg) * pattern
     assert _first_decision(iso, rng, answered, roll_res) == expect
@@ -173,7 +173,7 @@ def test_a_change_on_both_fin_pairs_names_no_fin_until_one_pattern_explains_most
 
     assert EXPLAINED_SHARE == pytest.approx(0.8)
     alloc, iso, rng, base = _roll_free_at_trim(seed=11, ticks=120)
-    roll_res = _bottom_fin_roll_residual(6.0)
+    roll_res = _fin_roll_residual(6.0)
     comp = alloc.compensation()
     assert iso.polarity[('port', -1)][0] == iso.polarity[('bottom', 1)][0]      # the same roll sign
     amplitude = np.radians(6.0)
@@ -205,7 +205,7 @@ def test_a_small_offset_is_not_named_on_a_pair_whose_axis_lies_quiet_while_the_o
     assert AXIS_EVIDENCE == pytest.approx(3.0)
     alloc, iso, rng, base = _roll_free_at_trim(seed=5, ticks=120)
     answered = base + np.radians(offset_deg) * alloc.compensation()[:, FINS.index(fin)]
-    roll_res = _bottom_fin_roll_residual(offset_deg, fin)
+    roll_res = _fin_roll_residual(offset_deg, fin)
     z = (z[0], float(np.sign(roll_res)) * z[1], z[2], z[3])       # the roll residual's own sign
     assert _first_decision(iso, rng, answered, roll_res, z=z) == expect
 

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
@@ -223,6 +224,20 @@ def test_an_x_layout_is_never_held_by_the_axis_evidence():
     pitch_only, yaw_only = np.array([5.0, 4.0, 0.0, 0.0]), np.array([0.0, 4.0, 5.0, 5.0])
     assert cross._other_axis('top', pitch_only) and cross._other_axis('port', yaw_only)
     assert not any(iso._other_axis(fin, z) for fin in FINS for z in (pitch_only, yaw_only))
+
+
+def test_the_axis_evidence_needs_the_other_axis_beyond_significance_and_ignores_a_non_finite_channel():
+    """The other axis must lie beyond ``significance`` (a strict bound, as everywhere in the
+    isolator); a non-finite channel is no evidence, whichever yaw channel it is."""
+    iso = Isolator(VEHICLE, fit_allocation(_commands(np.linalg.pinv(moment_basis(D))), D, controls_roll=False),
+                   10.0, IsolationConfig())
+    at_bound = np.array([1.0, 4.0, 0.0, 0.0])          # pitch exactly at significance, yaw quiet
+    assert not iso._other_axis('top', at_bound)
+    assert iso._other_axis('top', np.array([1.01, 4.0, 0.0, 0.0]))
+    for yaw in ((math.nan, 3.0), (3.0, math.nan), (math.inf, 3.0)):
+        z = np.array([0.0, 4.0, *yaw])
+        assert iso._other_axis('port', z) is True
+    assert iso._other_axis('port', np.array([math.nan, 4.0, 0.0, 3.0]))
 
 
 @pytest.mark.parametrize('fin', FINS)

@@ -39,6 +39,7 @@ from typing import Final
 import numpy as np
 
 from rudder_fd.chain.allocation import Allocation
+from rudder_fd.chain.threshold import I_PITCH, I_ROLL, I_YAW_ACC, I_YAW_RATE
 from rudder_fd.fins import FINS, Direction, check_fin, direction_of
 from rudder_fd.vehicle import DetectionVehicle
 
@@ -262,11 +263,12 @@ class IsolationConfig:
         fades: a decision whose offset estimate is under ``hold_below_deg`` is named only once
         the estimate has held ``hold_s`` on the same fin and sign, ending at least
         ``hold_share`` of where it began (:class:`OffsetHold`, run by the monitor); one that
-        fades sooner is taken back and
-        decided afresh. On the development set's healthy Sailfish-210 flights, the small
-        decisions that became false alarms had estimates falling by 10-40 % within 1 s, while
-        those of 5 deg deflections held or grew. 6 deg: twice ``min_offset_deg``, the
-        estimate's error floor; a larger offset stands by itself (s, share, deg)
+        fades sooner is taken back and decided afresh. On the development set's healthy
+        Sailfish-210 flights, the small decisions that became false alarms had estimates
+        falling by 10-40 % within 1 s, while those of 5 deg deflections held or grew. Such a
+        decision must also find its fin's axis not quiet (:data:`AXIS_EVIDENCE`). 6 deg: twice
+        ``min_offset_deg``, the estimate's error floor; a larger offset stands by itself
+        (s, share, deg)
     """
 
     window_s: float = 1.5
@@ -329,12 +331,10 @@ class Candidate:
         return direction_of(self.fin, self.sign)
 
 
-I_PITCH, I_ROLL, I_YAW_ACC, I_YAW_RATE = range(4)   # residual channels (rudder_fd.chain.threshold.CHANNELS)
-
 AXIS_EVIDENCE: Final[float] = 3.0
 """A decision whose offset estimate is under ``hold_below_deg`` is not named on a fin whose own
-held axis (pitch or yaw, from the fin geometry) shows a mean normalized residual under a third
-of the other axis's, where that one is significant (dimensionless ratio). A fin's offset pushes
+held axis (pitch or yaw, from the fin geometry) shows a mean normalized residual of at most a
+third of the other axis's, where that one is beyond ``significance`` (dimensionless ratio). A fin's offset pushes
 its own axis, which the predictor, fed the commands, does not expect; a manoeuvre on the other
 axis that the predictor follows less well moves the other pair's commands and that axis's
 residual. Only the residuals' magnitudes count: their signs on a held axis follow the closed
@@ -632,7 +632,7 @@ class Isolator:
         offset = self._offset(fin, sign, amplitude)
         if offset is not None and abs(offset) < cfg.min_offset_deg:
             return None
-        if (offset is None or abs(offset) < cfg.hold_below_deg) and self._other_axis(fin, zbar):
+        if offset is not None and abs(offset) < cfg.hold_below_deg and self._other_axis(fin, zbar):
             return None           # the change lies on this pair, the unexpected motion on the other
         self._choice = (fin, sign)
         if self._ramping is None:
@@ -752,14 +752,16 @@ class Isolator:
 
     def _other_axis(self, fin: str, zbar: np.ndarray) -> bool:
         """Whether the decision window's residuals point away from ``fin``'s held axis
-        (:data:`AXIS_EVIDENCE`): the other axis's mean normalized residual is significant and
-        at least that many times this fin's own."""
-        pitch = abs(float(zbar[I_PITCH]))
-        yaw = max(abs(float(zbar[I_YAW_ACC])), abs(float(zbar[I_YAW_RATE])))
+        (:data:`AXIS_EVIDENCE`): the other axis's mean normalized residual is beyond
+        ``significance`` and at least that many times this fin's own. A non-finite channel
+        counts as 0 (no evidence), as in :func:`isolate`."""
+        pitch, yaw_acc, yaw_rate = (abs(v) if math.isfinite(v) else 0.0
+                                    for v in (float(zbar[c]) for c in (I_PITCH, I_YAW_ACC, I_YAW_RATE)))
+        yaw = max(yaw_acc, yaw_rate)
         share = self._axis_share[FINS.index(fin)]
-        own = share[0] * pitch + share[1] * yaw
-        other = share[1] * pitch + share[0] * yaw
-        return other >= self.config.significance and other >= AXIS_EVIDENCE * own
+        own = float(share[0] * pitch + share[1] * yaw)
+        other = float(share[1] * pitch + share[0] * yaw)
+        return other > self.config.significance and other >= AXIS_EVIDENCE * own
 
     def _window_speed(self) -> float:
         """Mean speed over the decision window (m/s; NaN before any tick of this series)."""

@@ -39,13 +39,12 @@ from rudder_fd.chain.residuals import Predictor, ResidualEngine
 from rudder_fd.chain.resolution import (BladeLoadEvidence, ResidualEvidence, TypeResolver, UnloadedLevelEvidence,
                                       degrees4)
 from rudder_fd.chain.synchronizer import Frame, Synchronizer
-from rudder_fd.chain.threshold import CHANNELS, ThresholdCalibration
+from rudder_fd.chain.threshold import CHANNELS, I_ROLL, I_YAW_RATE, ThresholdCalibration
 from rudder_fd.errors import ModelError
 from rudder_fd.fins import FINS, direction_of
 from rudder_fd.samples import Sample
 from rudder_fd.vehicle import DetectionVehicle
 
-I_PITCH, I_ROLL, I_YAW_ACC, I_YAW_RATE = range(4)
 DEFLECTION_CHANNELS = (I_ROLL, I_YAW_RATE)
 """Channels whose alarm starts isolation. Not yaw acceleration: too noisy on its own. Not pitch:
 in a long climb or dive the vehicle flies its pitch limit with trimmed fins and a body-frame

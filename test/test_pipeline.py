@@ -354,7 +354,7 @@ def test_a_pitch_residual_alone_starts_no_isolation():
     """A long climb's pitch residual (the regressors do not say which pitch the vehicle holds):
     the pitch CUSUM alarms, yet nothing prompts isolation; a roll or yaw-rate alarm does."""
     from rudder_fd.chain.monitor import DEFLECTION_CHANNELS, DeflectionAlarm, MonitorConfig
-    from rudder_fd.chain.threshold import I_PITCH, I_ROLL, I_YAW_RATE
+    from rudder_fd.chain.isolation import I_PITCH, I_ROLL, I_YAW_RATE
 
     cal = {'h': [8.0] * 4, 'drift': 0.5, 'z_clip': 8.0}
     for channel, prompts in ((I_PITCH, False), (I_ROLL, True), (I_YAW_RATE, True)):

@@ -39,7 +39,6 @@ from typing import Final
 import numpy as np
 
 from rudder_fd.chain.allocation import Allocation
-from rudder_fd.chain.threshold import I_PITCH, I_ROLL, I_YAW_ACC, I_YAW_RATE
 from rudder_fd.fins import FINS, Direction, check_fin, direction_of
 from rudder_fd.vehicle import DetectionVehicle
 
@@ -330,6 +329,10 @@ class Candidate:
     def direction(self) -> Direction:
         return direction_of(self.fin, self.sign)
 
+
+I_PITCH, I_ROLL, I_YAW_ACC, I_YAW_RATE = range(4)
+"""Index of each residual channel of :data:`rudder_fd.chain.threshold.CHANNELS` (and of every
+residual, threshold and z vector); the monitor takes them from here."""
 
 AXIS_EVIDENCE: Final[float] = 3.0
 """A decision whose offset estimate is under ``hold_below_deg`` is not named on a fin whose own

@@ -34,12 +34,12 @@ from rudder_fd.chain.current_model import CurrentLoadModel
 from rudder_fd.chain.detectors import CusumDetector, PersistenceDetector, ShiftDetector
 from rudder_fd.chain.diagnosis import ACTION, LEVEL_OF, SEVERITY, DiagnosisLatch, FaultEvent, FaultLevel, FaultType
 from rudder_fd.chain.features import FeatureFrontEnd
-from rudder_fd.chain.isolation import IsolationConfig, Isolator, OffsetHold
+from rudder_fd.chain.isolation import I_ROLL, I_YAW_RATE, IsolationConfig, Isolator, OffsetHold
 from rudder_fd.chain.residuals import Predictor, ResidualEngine
 from rudder_fd.chain.resolution import (BladeLoadEvidence, ResidualEvidence, TypeResolver, UnloadedLevelEvidence,
                                       degrees4)
 from rudder_fd.chain.synchronizer import Frame, Synchronizer
-from rudder_fd.chain.threshold import CHANNELS, I_ROLL, I_YAW_RATE, ThresholdCalibration
+from rudder_fd.chain.threshold import CHANNELS, ThresholdCalibration
 from rudder_fd.errors import ModelError
 from rudder_fd.fins import FINS, direction_of
 from rudder_fd.samples import Sample

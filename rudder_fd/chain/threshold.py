@@ -45,9 +45,6 @@ from rudder_fd.errors import ModelError
 CHANNELS: Final[tuple[str, ...]] = ('pitch', 'roll', 'yaw_acc', 'yaw_rate')
 """Residual channels (measured minus predicted): rad, rad, rad/s^2, rad/s."""
 
-I_PITCH, I_ROLL, I_YAW_ACC, I_YAW_RATE = range(len(CHANNELS))
-"""Index of each channel in :data:`CHANNELS` (and in every residual, threshold and z vector)."""
-
 Z_95: Final[float] = 1.96
 """Two-sided 95 % normal quantile, the paper's ``z`` (section 3.4)."""
 

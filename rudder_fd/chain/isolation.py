@@ -311,6 +311,42 @@ class IsolationConfig:
                 raise ValueError(f'IsolationConfig.{name} must be in [0, 1], got {getattr(self, name)}')
 
 
+IN_PLANE_MIN_DEG: Final[float] = 12.0
+"""While the other fin pair steers (a depth change under way, a turn), a fin whose own pair holds
+still may be named, but only with an offset estimate of at least this (deg): the other plane's
+manoeuvre moves the predictor's error and the residuals on both axes, which a small offset's
+evidence does not outweigh (:data:`AXIS_EVIDENCE`), while a large one's compensation is the
+change itself. Twice ``hold_below_deg``, set before measuring; a 10 deg offset waits."""
+
+
+def _other_planes(allocation: Allocation, compensation: np.ndarray, axis_share: np.ndarray,
+                  min_share: float = 0.9, max_cos: float = 0.2) -> list[np.ndarray | None]:
+    """Per fin, the unit command direction with which the autopilot steers the *other* pair's
+    axis (pitch for a rudder, yaw for an elevator: that axis's column of the fitted allocation),
+    or None where that does not separate from the fin's own answer: a fin acting on both axes
+    alike (under ``min_share`` of its held-axis moment on its own axis: an X layout), or a
+    direction not near orthogonal to the fin's compensation pattern (|cos| above ``max_cos``)."""
+    out: list[np.ndarray | None] = []
+    for i in range(len(FINS)):
+        pitch_share, yaw_share = (float(v) for v in axis_share[i])
+        if max(pitch_share, yaw_share) < min_share:
+            out.append(None)
+            continue
+        other = 2 if pitch_share > yaw_share else 1          # allocation columns: roll, pitch, yaw
+        if not allocation.active[other]:
+            out.append(None)
+            continue
+        u = np.asarray(allocation.matrix[:, other], dtype=float)
+        norm = float(np.linalg.norm(u))
+        pattern = compensation[:, i]
+        pn = float(np.linalg.norm(pattern))
+        if norm <= 0 or pn <= 0 or abs(float(u @ pattern)) > max_cos * norm * pn:
+            out.append(None)
+            continue
+        out.append(u / norm)
+    return out
+
+
 @dataclass(frozen=True, slots=True)
 class Candidate:
     """The isolator's verdict: fin, sign (+1 / -1 in the fin's convention), offset estimate (deg or None)."""
@@ -460,6 +496,7 @@ class Isolator:
         self._saturated_rad = math.radians(max(0.0, vehicle.fins.max_deg - cfg.saturation_margin_deg))
         self._settle = max(1, round(cfg.saturation_settle_s * rate_hz))
         self._steady_rad = math.radians(cfg.steady_deg)
+        self._other_plane = _other_planes(allocation, self.compensation, self._axis_share)
         self.reset()
 
     def reset(self) -> None:
@@ -488,6 +525,7 @@ class Isolator:
         self._gated = 0
         self._choice: tuple[str, int] | None = None
         self._ramping: frozenset[str] | None = None
+        self._in_plane: frozenset[str] = frozenset()
         self._base: np.ndarray | None = None
         self._base_attack: np.ndarray | None = None
         self._base_speed = math.nan   # mean speed over the baseline window (m/s)
@@ -637,8 +675,11 @@ class Isolator:
             return None
         if offset is not None and abs(offset) < cfg.hold_below_deg and self._other_axis(fin, zbar):
             return None           # the change lies on this pair, the unexpected motion on the other
+        in_plane = self._ramping is not None and fin in self._in_plane
+        if in_plane and (offset is None or abs(offset) < IN_PLANE_MIN_DEG):
+            return None           # the other pair manoeuvres: only a large offset is named meanwhile
         self._choice = (fin, sign)
-        if self._ramping is None:
+        if self._ramping is None or in_plane:
             return Candidate(fin, sign, offset)
         i = FINS.index(fin)
         attack = self._recent()[:, i] + np.array(list(self._flow)[-self._z.maxlen:])[:, i]
@@ -742,13 +783,16 @@ class Isolator:
         """The fin's compensation pattern at this amplitude accounts for at least
         ``EXPLAINED_SHARE`` of the command change since the baseline (its squared norm); where
         the window is steady only along some fins' patterns (:meth:`_steady`), ``fin`` must be
-        one of them and its pattern must explain ``ramp_share``."""
+        one of them and its pattern must explain ``ramp_share``; where it is steady only in
+        ``fin``'s plane (the other pair steering), the whole change still counts: a fault on
+        the other pair shows there, and its pattern's part in this plane alone would pass for
+        this fin's."""
         share = EXPLAINED_SHARE
-        if self._ramping is not None:
+        change = self._change()
+        if self._ramping is not None and fin not in self._in_plane:
             if fin not in self._ramping:
                 return False
             share = self.config.ramp_share
-        change = self._change()
         total = float(change @ change)
         rest = change - amplitude * sign * self.compensation[:, FINS.index(fin)]
         return total <= 0 or 1.0 - float(rest @ rest) / total >= share
@@ -811,13 +855,23 @@ class Isolator:
         are: a manoeuvre's kick along a fin's pattern is not that fin's answer.
 
         Sets :attr:`_ramping`: None where the commands held still as they are, else the fins
-        along whose pattern they moved (empty: not steady)."""
+        along whose pattern they moved (empty: not steady). Sets :attr:`_in_plane`: where they
+        did not hold still as they are, the fins whose commands held still once the other
+        fin pair's steering (:func:`_other_planes`) is taken out: a depth change under way
+        moves the elevators together and says nothing of a rudder's offset, nor a turn of an
+        elevator's (:data:`IN_PLANE_MIN_DEG`)."""
         recent = self._recent()
         self._ramping = None
+        self._in_plane = frozenset()
         if np.all(np.ptp(recent, axis=0) <= self._steady_rad):
             return True
         if self._base is None or self._running:
             return False
+        in_plane = set()
+        for fin, u in zip(FINS, self._other_plane):
+            if u is not None and np.all(np.ptp(recent - np.outer(recent @ u, u), axis=0) <= self._steady_rad):
+                in_plane.add(fin)
+        self._in_plane = frozenset(in_plane)
         change = recent - self._trim()
         ramping = set()
         for i, fin in enumerate(FINS):
@@ -829,7 +883,7 @@ class Isolator:
             if np.all(np.ptp(rest, axis=0) <= self._steady_rad):
                 ramping.add(fin)
         self._ramping = frozenset(ramping)
-        return bool(ramping)
+        return bool(ramping) or bool(in_plane)
 
     def _amplitude(self, fin: str, sign: int) -> float | None:
         """Offset (rad) whose compensation best matches the command change since the baseline."""

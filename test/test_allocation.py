@@ -240,6 +240,54 @@ def test_the_axis_evidence_needs_the_other_axis_beyond_significance_and_ignores_
     assert iso._other_axis('port', np.array([math.nan, 4.0, 0.0, 3.0]))
 
 
+@pytest.mark.parametrize('offset_deg, sweep_deg, expect', [
+    (15.0, 0.0, ('bottom', 1)),      # the commands hold still: named as ever
+    (15.0, 3.0, ('bottom', 1)),      # the elevators sweep together: the rudders hold still, a large offset
+    (8.0, 0.0, ('bottom', 1)),
+    (8.0, 3.0, None),                # ... but not a smaller one while the other pair steers
+])
+def test_a_large_offset_is_named_while_the_other_fin_pair_steers(offset_deg, sweep_deg, expect):
+    """Roll free: the bottom fin's offset answered along its pattern while the elevators sweep
+    together (a depth change under way, 6 deg from peak to peak within the decision window):
+    the commands do not hold still, but the rudders do; a rudder's offset of at least
+    IN_PLANE_MIN_DEG is named meanwhile, a smaller one waits."""
+    from rudder_fd.chain.isolation import IN_PLANE_MIN_DEG
+
+    assert IN_PLANE_MIN_DEG == pytest.approx(12.0)
+    alloc, iso, rng, base = _roll_free_at_trim(seed=11, ticks=120)
+    answered = base + np.radians(offset_deg) * alloc.compensation()[:, FINS.index('bottom')]
+    roll_res = _fin_roll_residual(offset_deg)
+    z = np.array([0.5, 4.0 * float(np.sign(roll_res)), 0.0, 3.0])
+    common = np.array([0.0, 0.0, 1.0, 1.0])
+    found = None
+    for k in range(60):
+        sweep = np.radians(sweep_deg) * math.sin(2 * math.pi * k / 15) * common   # a 1.5 s period
+        iso.observe(z, roll_res, 2.0, answered + sweep + rng.normal(0, 0.002, 4), roll_res)
+        found = found or iso.isolate()
+    assert (found if found is None else (found.fin, found.sign)) == expect
+    if found is not None:
+        assert found.attack_range_deg is None        # held still in its plane: no ramp check
+
+
+def test_the_other_pairs_steering_is_the_other_axis_column_of_the_allocation():
+    """A rudder's other plane is the elevators moving together (the pitch column), an
+    elevator's the rudders (yaw); an X layout, whose fins all act on both axes, has none."""
+    from rudder_fd.chain.isolation import _other_planes
+
+    alloc = fit_allocation(_commands(np.linalg.pinv(moment_basis(D))), D, controls_roll=False)
+    iso = Isolator(VEHICLE, alloc, 10.0, IsolationConfig())
+    planes = _other_planes(alloc, alloc.compensation(), iso._axis_share)
+    for fin, u in zip(FINS, planes):
+        other = ('port', 'starboard') if fin in ('top', 'bottom') else ('top', 'bottom')
+        expected = np.array([1.0 if f in other else 0.0 for f in FINS]) / math.sqrt(2.0)
+        np.testing.assert_allclose(np.abs(u), expected, atol=1e-3)
+    fins = dataclasses.replace(VEHICLE.fins, layout='x')
+    d = fins.moment_directions()
+    x_alloc = fit_allocation(_commands(np.linalg.pinv(moment_basis(d))), d, controls_roll=False)
+    x_iso = Isolator(dataclasses.replace(VEHICLE, fins=fins), x_alloc, 10.0, IsolationConfig())
+    assert _other_planes(x_alloc, x_alloc.compensation(), x_iso._axis_share) == [None] * 4
+
+
 @pytest.mark.parametrize('fin', FINS)
 def test_a_lost_blade_drives_its_command_to_its_angle_over_one_minus_its_leverage(fin):
     """An autopilot integrating on all three axes, one fin's lift gone: the others take it over and

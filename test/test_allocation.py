@@ -240,6 +240,25 @@ def test_the_axis_evidence_needs_the_other_axis_beyond_significance_and_ignores_
     assert iso._other_axis('port', np.array([math.nan, 4.0, 0.0, 3.0]))
 
 
+def _bottom_offset_under_elevator_sweep(offset_deg, sweep_deg, ticks, shift_deg=0.0, still_after=None, seed=11):
+    """Roll free: feed a bottom-fin offset answered along its pattern while the elevators sweep
+    together by ``sweep_deg`` (1.5 s period) about their trim shifted by ``shift_deg``, for
+    ``ticks`` (the sweep stops after ``still_after`` ticks): the first decision, or None."""
+    alloc, iso, rng, base = _roll_free_at_trim(seed=seed, ticks=120)
+    answered = base + np.radians(offset_deg) * alloc.compensation()[:, FINS.index('bottom')]
+    roll_res = _fin_roll_residual(offset_deg)
+    z = np.array([0.5, 4.0 * float(np.sign(roll_res)), 0.0, 3.0])
+    common = np.array([0.0, 0.0, 1.0, 1.0])
+    found = None
+    for k in range(ticks):
+        sweeping = still_after is None or k < still_after
+        sweep = np.radians(sweep_deg) * math.sin(2 * math.pi * k / 15) if sweeping else 0.0
+        iso.observe(z, roll_res, 2.0, answered + (np.radians(shift_deg) + sweep) * common + rng.normal(0, 0.002, 4),
+                    roll_res)
+        found = found or iso.isolate()
+    return found
+
+
 @pytest.mark.parametrize('offset_deg, sweep_deg, expect', [
     (15.0, 0.0, ('bottom', 1)),      # the commands hold still: named as ever
     (15.0, 3.0, ('bottom', 1)),      # the elevators sweep together: the rudders hold still, a large offset
@@ -254,19 +273,67 @@ def test_a_large_offset_is_named_while_the_other_fin_pair_steers(offset_deg, swe
     from rudder_fd.chain.isolation import IN_PLANE_MIN_DEG
 
     assert IN_PLANE_MIN_DEG == pytest.approx(12.0)
-    alloc, iso, rng, base = _roll_free_at_trim(seed=11, ticks=120)
-    answered = base + np.radians(offset_deg) * alloc.compensation()[:, FINS.index('bottom')]
-    roll_res = _fin_roll_residual(offset_deg)
-    z = np.array([0.5, 4.0 * float(np.sign(roll_res)), 0.0, 3.0])
-    common = np.array([0.0, 0.0, 1.0, 1.0])
-    found = None
-    for k in range(60):
-        sweep = np.radians(sweep_deg) * math.sin(2 * math.pi * k / 15) * common   # a 1.5 s period
-        iso.observe(z, roll_res, 2.0, answered + sweep + rng.normal(0, 0.002, 4), roll_res)
-        found = found or iso.isolate()
+    found = _bottom_offset_under_elevator_sweep(offset_deg, sweep_deg, 60)
     assert (found if found is None else (found.fin, found.sign)) == expect
     if found is not None:
         assert found.attack_range_deg is None        # held still in its plane: no ramp check
+
+
+@pytest.mark.parametrize('shift_deg, expect', [(2.0, ('bottom', 1)), (4.0, None)])
+def test_the_other_pairs_shift_still_counts_in_the_change_a_large_offset_must_explain(shift_deg, expect):
+    """The elevators' mean shifted by a depth change stays in the change the bottom fin's
+    pattern must explain (80 %): 15 deg answered on the rudders is 112.5 deg^2 against 2 * 2^2
+    (93 %: named) or 2 * 4^2 (78 %: not named while they sweep), so a fault on the other pair
+    cannot pass for one on this pair by its part in this plane."""
+    found = _bottom_offset_under_elevator_sweep(15.0, 3.0, 60, shift_deg=shift_deg)
+    assert (found if found is None else (found.fin, found.sign)) == expect
+
+
+def _roll_held_bottom_offset_under_elevator_sweep(offset_deg, sweep_deg, ticks, still_after=None, seed=11):
+    """Roll held (a minimum-norm allocator on all three axes): a bottom-fin offset answered
+    along its pattern while the elevators sweep together (1.5 s period) for ``still_after``
+    ticks: (tick, decision) of the first decision, or None. Where roll is held no fin's
+    pattern is the elevators' common mode, so the sweep is no fin's ramp."""
+    alloc = fit_allocation(_commands(np.linalg.pinv(moment_basis(D)), roll=True), D, controls_roll=True)
+    iso = Isolator(VEHICLE, alloc, 10.0, IsolationConfig())
+    rng = np.random.default_rng(seed)
+    base = np.radians([0.3, 0.3, 5.5, 5.5])
+    for _ in range(120):
+        iso.observe(np.zeros(4), 0.0, 2.0, base + rng.normal(0, 0.002, 4), 0.0)
+    answered = base + np.radians(offset_deg) * alloc.compensation()[:, FINS.index('bottom')]
+    z, common = np.array([0.5, 0.5, 0.0, 3.0]), np.array([0.0, 0.0, 1.0, 1.0])
+    for k in range(ticks):
+        sweeping = still_after is None or k < still_after
+        sweep = np.radians(sweep_deg) * math.sin(2 * math.pi * k / 15) if sweeping else 0.0
+        iso.observe(z, 0.0, 2.0, answered + sweep * common + rng.normal(0, 0.002, 4), 0.0)
+        found = iso.isolate()
+        if found is not None:
+            return k, found
+    return None
+
+
+def test_roll_held_a_large_offset_is_named_while_the_elevators_sweep_and_a_smaller_one_after():
+    """Roll held: a 15 deg bottom offset is named while the elevators sweep; an 8 deg one waits,
+    and the ticks only the other pair's steering let through are a manoeuvre's, not counted
+    toward the 10 s after which a decision starts over with a fresh baseline (one inside the
+    fault): after an 11 s sweep it is still compared with the trim before the fault and named
+    as the sweep ends."""
+    k, found = _roll_held_bottom_offset_under_elevator_sweep(15.0, 3.0, 60)
+    assert k == 14 and (found.fin, found.sign) == ('bottom', 1) and found.attack_range_deg is None
+    assert _roll_held_bottom_offset_under_elevator_sweep(8.0, 3.0, 60) is None
+    k, found = _roll_held_bottom_offset_under_elevator_sweep(8.0, 3.0, 140, still_after=110)
+    assert 110 + 14 - 15 < k < 130 and (found.fin, found.sign) == ('bottom', 1)
+
+
+def test_a_fin_steady_along_its_own_pattern_takes_that_path_first():
+    """A fin whose window holds still both along its own compensation pattern and with the other
+    pair's steering taken out is decided as a ramp (with the monitor's lost-blade check), not
+    by the other plane's rule."""
+    _, iso, _, _ = _roll_free_at_trim(seed=3, ticks=20)
+    iso._ramping, iso._in_plane = frozenset({'top'}), frozenset({'top', 'bottom'})
+    assert not iso._in_plane_only('top') and iso._in_plane_only('bottom')
+    iso._ramping = None                               # steady as it is: no exemption needed
+    assert not iso._in_plane_only('bottom')
 
 
 def test_the_other_pairs_steering_is_the_other_axis_column_of_the_allocation():

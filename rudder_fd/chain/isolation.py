@@ -316,7 +316,10 @@ IN_PLANE_MIN_DEG: Final[float] = 12.0
 still may be named, but only with an offset estimate of at least this (deg): the other plane's
 manoeuvre moves the predictor's error and the residuals on both axes, which a small offset's
 evidence does not outweigh (:data:`AXIS_EVIDENCE`), while a large one's compensation is the
-change itself. Twice ``hold_below_deg``, set before measuring; a 10 deg offset waits."""
+change itself. Its pattern must still explain ``EXPLAINED_SHARE`` of the whole command change,
+so a depth change that shifts the elevators' mean far holds it up all the same; only a swing
+about their trim, or a small shift, lets it through. Twice the default ``hold_below_deg``, set
+before measuring; a 10 deg offset waits for the commands to hold still."""
 
 
 def _other_planes(allocation: Allocation, compensation: np.ndarray, axis_share: np.ndarray,
@@ -324,8 +327,9 @@ def _other_planes(allocation: Allocation, compensation: np.ndarray, axis_share: 
     """Per fin, the unit command direction with which the autopilot steers the *other* pair's
     axis (pitch for a rudder, yaw for an elevator: that axis's column of the fitted allocation),
     or None where that does not separate from the fin's own answer: a fin acting on both axes
-    alike (under ``min_share`` of its held-axis moment on its own axis: an X layout), or a
-    direction not near orthogonal to the fin's compensation pattern (|cos| above ``max_cos``)."""
+    alike (under ``min_share`` of its held-axis moment on its own axis: an X layout), an axis
+    the autopilot does not actuate, or a direction not near orthogonal to the fin's
+    compensation pattern (|cos| above ``max_cos``)."""
     out: list[np.ndarray | None] = []
     for i in range(len(FINS)):
         pitch_share, yaw_share = (float(v) for v in axis_share[i])
@@ -637,6 +641,15 @@ class Isolator:
         if self._since_saturated < self._settle or not self._steady():
             self._gated += 1      # a manoeuvre's tick does not count against the decision's time
             return None           # a manoeuvre: the evidence must outlast it
+        found = self._decide()
+        if found is None and self._ramping is not None and not self._ramping:
+            self._gated += 1      # only the other pair's steering let it try: still a manoeuvre's tick
+        return found
+
+    def _decide(self) -> Candidate | None:
+        """:meth:`isolate` on a tick whose window is steady enough (:meth:`_steady`): the fin and
+        sign the evidence names, or None."""
+        cfg = self.config
         if not self._fresh and abs(self._base_z_roll) > cfg.significance:
             return None           # the predictor was off before the change: no healthy reference
         zbar = np.mean(np.array(self._z), axis=0)
@@ -671,12 +684,14 @@ class Isolator:
             # one is no evidence of which fin (the roll sign alone would pick a side by noise)
             return None
         offset = self._offset(fin, sign, amplitude)
-        if offset is not None and abs(offset) < cfg.min_offset_deg:
+        if offset is None:
+            return None           # (only without an amplitude, which is set here)
+        if abs(offset) < cfg.min_offset_deg:
             return None
-        if offset is not None and abs(offset) < cfg.hold_below_deg and self._other_axis(fin, zbar):
+        if abs(offset) < cfg.hold_below_deg and self._other_axis(fin, zbar):
             return None           # the change lies on this pair, the unexpected motion on the other
-        in_plane = self._ramping is not None and fin in self._in_plane
-        if in_plane and (offset is None or abs(offset) < IN_PLANE_MIN_DEG):
+        in_plane = self._in_plane_only(fin)
+        if in_plane and abs(offset) < IN_PLANE_MIN_DEG:
             return None           # the other pair manoeuvres: only a large offset is named meanwhile
         self._choice = (fin, sign)
         if self._ramping is None or in_plane:
@@ -789,7 +804,7 @@ class Isolator:
         this fin's."""
         share = EXPLAINED_SHARE
         change = self._change()
-        if self._ramping is not None and fin not in self._in_plane:
+        if self._ramping is not None and not self._in_plane_only(fin):
             if fin not in self._ramping:
                 return False
             share = self.config.ramp_share
@@ -797,11 +812,18 @@ class Isolator:
         rest = change - amplitude * sign * self.compensation[:, FINS.index(fin)]
         return total <= 0 or 1.0 - float(rest @ rest) / total >= share
 
+    def _in_plane_only(self, fin: str) -> bool:
+        """The window is steady for ``fin`` only with the other pair's steering taken out
+        (:attr:`_in_plane`), not along its own compensation pattern (:attr:`_ramping`, whose
+        path, with its lost-blade check, comes first)."""
+        return self._ramping is not None and fin in self._in_plane and fin not in self._ramping
+
     def _other_axis(self, fin: str, zbar: np.ndarray) -> bool:
         """Whether the decision window's residuals point away from ``fin``'s held axis
         (:data:`AXIS_EVIDENCE`): the other axis's mean normalized residual is beyond
         ``significance`` and at least that many times this fin's own. A non-finite channel
-        counts as 0 (no evidence), as in :func:`isolate`."""
+        counts as 0 (no evidence, as in the module function :func:`isolate`): on the other
+        axis it holds nothing, on the fin's own it can only make the hold likelier."""
         pitch, yaw_acc, yaw_rate = (abs(v) if math.isfinite(v) else 0.0
                                     for v in (float(zbar[c]) for c in (I_PITCH, I_YAW_ACC, I_YAW_RATE)))
         yaw = max(yaw_acc, yaw_rate)
@@ -846,20 +868,25 @@ class Isolator:
         return np.clip(scaled, -self._max_rad, self._max_rad)
 
     def _steady(self) -> bool:
-        """No fin's command spans more than ``steady_deg`` over the decision window, once the
-        part of the change since the baseline that lies along one fin's compensation pattern is
-        taken out: the autopilot winding up its answer to an offset moves the commands along
-        that pattern for seconds, and a large fault's answer spans more than ``steady_deg``.
+        """Whether the decision window's commands hold still enough to decide on: no fin's
+        command spans more than ``steady_deg`` over the window as they are, or once one of two
+        things is taken out.
+
+        * The part of the change since the baseline along one fin's compensation pattern: the
+          autopilot winding up its answer to an offset moves the commands along that pattern
+          for seconds, and a large fault's answer spans more than ``steady_deg``.
+        * The other fin pair's steering (:func:`_other_planes`; all four commands must hold
+          still once that direction is taken out): a turn moves the rudders together and says
+          nothing of an elevator's offset, nor a depth change of a rudder's
+          (:data:`IN_PLANE_MIN_DEG`).
 
         Against a running baseline (``running_window_s``) the commands must hold still as they
         are: a manoeuvre's kick along a fin's pattern is not that fin's answer.
 
         Sets :attr:`_ramping`: None where the commands held still as they are, else the fins
-        along whose pattern they moved (empty: not steady). Sets :attr:`_in_plane`: where they
-        did not hold still as they are, the fins whose commands held still once the other
-        fin pair's steering (:func:`_other_planes`) is taken out: a depth change under way
-        moves the elevators together and says nothing of a rudder's offset, nor a turn of an
-        elevator's (:data:`IN_PLANE_MIN_DEG`)."""
+        along whose pattern they moved; and :attr:`_in_plane`: the fins whose pair held still
+        with the other pair's steering taken out (empty where they held still as they are, and
+        against a running baseline). Neither set: not steady."""
         recent = self._recent()
         self._ramping = None
         self._in_plane = frozenset()

@@ -125,6 +125,56 @@ def _healthy_samples(duration, seed=21):
     return list(Simulator(load_scenario('healthy_survey').with_duration(duration), seed).run())
 
 
+def test_the_monitor_names_a_small_offset_only_once_it_has_held(trained, monkeypatch):
+    """The monitor's wiring of the small-offset hold (isolation.OffsetHold): with a deflection
+    alarm up and the isolator naming a 4 deg offset on the bottom fin, nothing is latched for
+    hold_s; an estimate that fades meanwhile is taken back (the isolator decides afresh) and
+    held anew; one that holds is latched; the alarm's drop clears the hold, so after the fault
+    has cleared a new alarm's verdict on the same fin is held again. The alarm and the
+    isolator's verdict are set by the test; the rest is the trained chain on healthy flight."""
+    from rudder_fd.chain.isolation import Candidate, IsolationConfig, Isolator
+    from rudder_fd.chain.monitor import DEFLECTION_CHANNELS
+
+    hold_s = IsolationConfig().hold_s
+    up, verdict, withdrawn = [False], [Candidate('bottom', 1, 4.0)], []
+    real_withdraw = Isolator.withdraw
+
+    def withdraw(self):
+        withdrawn.append(self)
+        real_withdraw(self)
+
+    monkeypatch.setattr(Isolator, 'withdraw', withdraw)     # before the monitor binds it to its hold
+    mon = _monitor(trained)
+    real_update = mon.alarm.update
+
+    def update(z):
+        out = list(real_update(z))
+        out[DEFLECTION_CHANNELS[0]] = out[DEFLECTION_CHANNELS[0]] or up[0]
+        return tuple(out)
+
+    monkeypatch.setattr(mon.alarm, 'update', update)
+    monkeypatch.setattr(mon.isolator, 'isolate', lambda *a, **k: verdict[0] if up[0] else None)
+
+    def first(fin):
+        return next((e.t_detect_s for e in mon.events if e.fin == fin), None)
+
+    for s in _healthy_samples(110.0):
+        up[0] = 40.0 <= s.t < 60.0 or s.t >= 95.0        # the bottom fault clears 30 s after 60 s
+        if s.t < 41.0:
+            verdict[0] = Candidate('bottom', 1, 4.0)
+        elif s.t < 41.5:
+            verdict[0] = Candidate('bottom', 1, 3.0)        # faded below 90 % of 4 deg after hold_s
+        else:
+            verdict[0] = Candidate('bottom', 1, 4.0)
+        mon.step(s)
+        if s.t < 41.0 + hold_s:
+            assert first('bottom') is None, s.t
+    assert len(withdrawn) == 1                             # the faded estimate was taken back once
+    assert 41.0 + hold_s <= first('bottom') <= 41.0 + hold_s + 0.3     # held anew from 41.1 s
+    times = [e.t_detect_s for e in mon.events if e.fin == 'bottom']
+    assert len(times) == 2 and 95.0 + hold_s - 0.2 <= times[1] <= 95.0 + hold_s + 0.3   # held again
+
+
 def test_nan_samples_are_skipped_and_counted_never_a_fault(trained):
     mon = _monitor(trained)
     n_bad = 0

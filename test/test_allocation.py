@@ -122,7 +122,12 @@ def test_the_predictor_sees_the_commands_without_their_roll_part_where_roll_is_h
 def _roll_free_at_trim(seed: int, ticks: int):
     """A roll-free minimum-norm allocation and an isolator fed ``ticks`` of healthy trim at 2 m/s
     (rudders 0.3 deg, elevators 5.5 deg): (allocation, isolator, rng, trim commands)."""
-    alloc = fit_allocation(_commands(np.linalg.pinv(moment_basis(D))), D, controls_roll=False)
+    return _at_trim(seed, ticks, roll_held=False)
+
+
+def _at_trim(seed: int, ticks: int, roll_held: bool):
+    """:func:`_roll_free_at_trim`, or with a minimum-norm allocator on all three axes (roll held)."""
+    alloc = fit_allocation(_commands(np.linalg.pinv(moment_basis(D)), roll=roll_held), D, controls_roll=roll_held)
     iso = Isolator(VEHICLE, alloc, 10.0, IsolationConfig())
     rng = np.random.default_rng(seed)
     base = np.radians([0.3, 0.3, 5.5, 5.5])
@@ -240,23 +245,30 @@ def test_the_axis_evidence_needs_the_other_axis_beyond_significance_and_ignores_
     assert iso._other_axis('port', np.array([math.nan, 4.0, 0.0, 3.0]))
 
 
-def _bottom_offset_under_elevator_sweep(offset_deg, sweep_deg, ticks, shift_deg=0.0, still_after=None, seed=11):
-    """Roll free: feed a bottom-fin offset answered along its pattern while the elevators sweep
-    together by ``sweep_deg`` (1.5 s period) about their trim shifted by ``shift_deg``, for
-    ``ticks`` (the sweep stops after ``still_after`` ticks): the first decision, or None."""
-    alloc, iso, rng, base = _roll_free_at_trim(seed=seed, ticks=120)
+def _bottom_offset_under_elevator_sweep(offset_deg, sweep_deg, ticks, shift_deg=0.0, still_after=None,
+                                        roll_held=False, seed=11):
+    """Feed a bottom-fin offset answered along its pattern while the elevators sweep together by
+    ``sweep_deg`` (1.5 s period) about their trim shifted by ``shift_deg``, for ``ticks`` (the
+    sweep stops after ``still_after`` ticks): (tick, decision) of the first decision, or None.
+    Roll free, the roll residual shows the offset; roll held, the roll loop answers it (and no
+    fin's pattern is then the elevators' common mode, so the sweep is no fin's ramp)."""
+    alloc, iso, rng, base = _at_trim(seed, 120, roll_held)
     answered = base + np.radians(offset_deg) * alloc.compensation()[:, FINS.index('bottom')]
-    roll_res = _fin_roll_residual(offset_deg)
-    z = np.array([0.5, 4.0 * float(np.sign(roll_res)), 0.0, 3.0])
+    if roll_held:
+        roll_res, z = 0.0, np.array([0.5, 0.5, 0.0, 3.0])
+    else:
+        roll_res = _fin_roll_residual(offset_deg)
+        z = np.array([0.5, 4.0 * float(np.sign(roll_res)), 0.0, 3.0])
     common = np.array([0.0, 0.0, 1.0, 1.0])
-    found = None
     for k in range(ticks):
         sweeping = still_after is None or k < still_after
         sweep = np.radians(sweep_deg) * math.sin(2 * math.pi * k / 15) if sweeping else 0.0
         iso.observe(z, roll_res, 2.0, answered + (np.radians(shift_deg) + sweep) * common + rng.normal(0, 0.002, 4),
                     roll_res)
-        found = found or iso.isolate()
-    return found
+        found = iso.isolate()
+        if found is not None:
+            return k, found
+    return None
 
 
 @pytest.mark.parametrize('offset_deg, sweep_deg, expect', [
@@ -273,10 +285,10 @@ def test_a_large_offset_is_named_while_the_other_fin_pair_steers(offset_deg, swe
     from rudder_fd.chain.isolation import IN_PLANE_MIN_DEG
 
     assert IN_PLANE_MIN_DEG == pytest.approx(12.0)
-    found = _bottom_offset_under_elevator_sweep(offset_deg, sweep_deg, 60)
-    assert (found if found is None else (found.fin, found.sign)) == expect
-    if found is not None:
-        assert found.attack_range_deg is None        # held still in its plane: no ramp check
+    first = _bottom_offset_under_elevator_sweep(offset_deg, sweep_deg, 60)
+    assert (first if first is None else (first[1].fin, first[1].sign)) == expect
+    if first is not None:
+        assert first[1].attack_range_deg is None     # held still in its plane: no ramp check
 
 
 @pytest.mark.parametrize('shift_deg, expect', [(2.0, ('bottom', 1)), (4.0, None)])
@@ -285,31 +297,8 @@ def test_the_other_pairs_shift_still_counts_in_the_change_a_large_offset_must_ex
     pattern must explain (80 %): 15 deg answered on the rudders is 112.5 deg^2 against 2 * 2^2
     (93 %: named) or 2 * 4^2 (78 %: not named while they sweep), so a fault on the other pair
     cannot pass for one on this pair by its part in this plane."""
-    found = _bottom_offset_under_elevator_sweep(15.0, 3.0, 60, shift_deg=shift_deg)
-    assert (found if found is None else (found.fin, found.sign)) == expect
-
-
-def _roll_held_bottom_offset_under_elevator_sweep(offset_deg, sweep_deg, ticks, still_after=None, seed=11):
-    """Roll held (a minimum-norm allocator on all three axes): a bottom-fin offset answered
-    along its pattern while the elevators sweep together (1.5 s period) for ``still_after``
-    ticks: (tick, decision) of the first decision, or None. Where roll is held no fin's
-    pattern is the elevators' common mode, so the sweep is no fin's ramp."""
-    alloc = fit_allocation(_commands(np.linalg.pinv(moment_basis(D)), roll=True), D, controls_roll=True)
-    iso = Isolator(VEHICLE, alloc, 10.0, IsolationConfig())
-    rng = np.random.default_rng(seed)
-    base = np.radians([0.3, 0.3, 5.5, 5.5])
-    for _ in range(120):
-        iso.observe(np.zeros(4), 0.0, 2.0, base + rng.normal(0, 0.002, 4), 0.0)
-    answered = base + np.radians(offset_deg) * alloc.compensation()[:, FINS.index('bottom')]
-    z, common = np.array([0.5, 0.5, 0.0, 3.0]), np.array([0.0, 0.0, 1.0, 1.0])
-    for k in range(ticks):
-        sweeping = still_after is None or k < still_after
-        sweep = np.radians(sweep_deg) * math.sin(2 * math.pi * k / 15) if sweeping else 0.0
-        iso.observe(z, 0.0, 2.0, answered + sweep * common + rng.normal(0, 0.002, 4), 0.0)
-        found = iso.isolate()
-        if found is not None:
-            return k, found
-    return None
+    first = _bottom_offset_under_elevator_sweep(15.0, 3.0, 60, shift_deg=shift_deg)
+    assert (first if first is None else (first[1].fin, first[1].sign)) == expect
 
 
 def test_roll_held_a_large_offset_is_named_while_the_elevators_sweep_and_a_smaller_one_after():
@@ -318,10 +307,10 @@ def test_roll_held_a_large_offset_is_named_while_the_elevators_sweep_and_a_small
     toward the 10 s after which a decision starts over with a fresh baseline (one inside the
     fault): after an 11 s sweep it is still compared with the trim before the fault and named
     as the sweep ends."""
-    k, found = _roll_held_bottom_offset_under_elevator_sweep(15.0, 3.0, 60)
+    k, found = _bottom_offset_under_elevator_sweep(15.0, 3.0, 60, roll_held=True)
     assert k == 14 and (found.fin, found.sign) == ('bottom', 1) and found.attack_range_deg is None
-    assert _roll_held_bottom_offset_under_elevator_sweep(8.0, 3.0, 60) is None
-    k, found = _roll_held_bottom_offset_under_elevator_sweep(8.0, 3.0, 140, still_after=110)
+    assert _bottom_offset_under_elevator_sweep(8.0, 3.0, 60, roll_held=True) is None
+    k, found = _bottom_offset_under_elevator_sweep(8.0, 3.0, 140, still_after=110, roll_held=True)
     assert 110 + 14 - 15 < k < 130 and (found.fin, found.sign) == ('bottom', 1)
 
 

@@ -256,14 +256,51 @@ def test_the_seventh_locked_sets_families_fly_their_shapes():
         assert len(set(signs)) == 2                                       # turns both ways round
 
 
-def test_the_locked_families_fly_their_shapes():
-    """Slalom: heading swings every 1 s of at most 15 deg about a course (steps no larger than the
+def test_the_eighth_locked_sets_families_fly_their_shapes():
+    """The development families dev_slalom, dev_popup and dev_inspect (the eighth locked set's).
+    Slalom: heading swings every 1 s of at most 15 deg about a course (steps no larger than the
     steepest swing's, 15 deg in 15 s); popup: the depth ramped at most 0.5 m/s between 4-6 m and
     20-50 m; inspection: heading steps of 3-25 deg and depth steps of at most 4 m, but for
-    repositionings (turns of 60-180 deg); all within 4-50 m and 1.5-2.5 m/s. The first locked
-    runs are valid scenarios on every variant."""
+    repositionings (turns of 60-180 deg); all within 4-50 m and 1.5-2.5 m/s."""
     import math
 
+    from rudder_fd.evaluation import suite
+
+    for seed in range(5):
+        for family in ('dev_slalom', 'dev_popup', 'dev_inspect'):
+            mission, env = suite.DEV_FAMILIES[family](np.random.default_rng([seed, 7]), 1800.0)
+            sched = mission['schedule']
+            assert env['current']['speed_mps'] <= 0.5 and env['waves']['significant_height_m'] <= 2.5
+            assert all(4 <= p['depth_m'] <= 50 for p in sched if 'depth_m' in p)
+            assert all(1.5 <= p['speed_mps'] <= 2.5 for p in sched if 'speed_mps' in p)
+            assert [p['t_s'] for p in sched] == sorted({p['t_s'] for p in sched})
+
+        mission, _ = suite.DEV_FAMILIES['dev_slalom'](np.random.default_rng([seed, 7]), 1800.0)
+        swings = [d for d, dt in _steps(mission['schedule'], 'heading_deg') if dt == 1.0]
+        assert len(swings) > 300 and max(abs(d) for d in swings) <= 2 * math.pi * 15 / 15 + 0.1
+
+        mission, _ = suite.DEV_FAMILIES['dev_popup'](np.random.default_rng([seed, 7]), 1800.0)
+        sched = mission['schedule']
+        assert all(abs(d) <= 0.5 + 0.051 for d, dt in _steps(sched, 'depth_m'))
+        depths = np.array([p['depth_m'] for p in sched if 'depth_m' in p])
+        turns = depths[1:-1][(np.diff(depths)[:-1] * np.diff(depths)[1:]) <= 0]
+        assert depths.min() <= 6 and all(d <= 6.05 or d >= 19.95 for d in turns)
+
+        mission, _ = suite.DEV_FAMILIES['dev_inspect'](np.random.default_rng([seed, 7]), 1800.0)
+        sched = mission['schedule']
+        turns = [abs(d) for d, _ in _steps(sched, 'heading_deg')]
+        assert all(2.9 <= d <= 25.1 or 59.9 <= d <= 180.0 for d in turns) and sum(d < 25.1 for d in turns) > 20
+        dives = [abs(d) for d, _ in _steps(sched, 'depth_m')]
+        assert sum(0.4 <= d <= 4.05 for d in dives) > 20
+
+
+def test_the_locked_families_fly_their_shapes():
+    """Line tracking: heading and depth setpoints every 1 s, the heading within 6 sigma of its
+    2-6 deg meander (but for a new line's 90-180 deg turn) and the depth within 4-50 m, both
+    moving at once; undulation: the depth swung every 1 s by 2-8 m about a leg's mean, course
+    changes of 30-150 deg between legs; beam seas: 180 deg reversals in two 90 deg halves,
+    alternating sides, at 4-10 m, Hs 1-2.5 m from abeam of every line, a current of 0.2-0.5 m/s.
+    All within 4-50 m and 1.5-2.5 m/s; the first locked runs are valid scenarios on every variant."""
     from rudder_fd.evaluation import suite
     from rudder_fd.evaluation.runner import run_scenario
 
@@ -275,24 +312,36 @@ def test_the_locked_families_fly_their_shapes():
             assert all(4 <= p['depth_m'] <= 50 for p in sched if 'depth_m' in p)
             assert all(1.5 <= p['speed_mps'] <= 2.5 for p in sched if 'speed_mps' in p)
             assert [p['t_s'] for p in sched] == sorted({p['t_s'] for p in sched})
+            assert sched[0]['t_s'] == 0.0 and {'heading_deg', 'depth_m', 'speed_mps'} <= set(sched[0])
 
-        mission, _ = suite.LOCKED_FAMILIES['locked8_slalom'](np.random.default_rng([seed, 7]), 1800.0)
-        swings = [d for d, dt in _steps(mission['schedule'], 'heading_deg') if dt == 1.0]
-        assert len(swings) > 300 and max(abs(d) for d in swings) <= 2 * math.pi * 15 / 15 + 0.1
-
-        mission, _ = suite.LOCKED_FAMILIES['locked8_popup'](np.random.default_rng([seed, 7]), 1800.0)
+        mission, _ = suite.LOCKED_FAMILIES['locked9_track'](np.random.default_rng([seed, 7]), 1800.0)
         sched = mission['schedule']
-        assert all(abs(d) <= 0.5 + 0.051 for d, dt in _steps(sched, 'depth_m'))
-        depths = np.array([p['depth_m'] for p in sched if 'depth_m' in p])
-        turns = depths[1:-1][(np.diff(depths)[:-1] * np.diff(depths)[1:]) <= 0]
-        assert depths.min() <= 6 and all(d <= 6.05 or d >= 19.95 for d in turns)
-
-        mission, _ = suite.LOCKED_FAMILIES['locked8_inspect'](np.random.default_rng([seed, 7]), 1800.0)
-        sched = mission['schedule']
+        assert len(sched) == 1800 and all({'heading_deg', 'depth_m'} <= set(p) for p in sched)
         turns = [abs(d) for d, _ in _steps(sched, 'heading_deg')]
-        assert all(2.9 <= d <= 25.1 or 59.9 <= d <= 180.0 for d in turns) and sum(d < 25.1 for d in turns) > 20
-        dives = [abs(d) for d, _ in _steps(sched, 'depth_m')]
-        assert sum(0.4 <= d <= 4.05 for d in dives) > 20
+        assert sum(d > 80 for d in turns) <= 4 and max(d for d in turns if d <= 80) <= 3.0
+        assert np.ptp([p['depth_m'] for p in sched]) >= 2.0
+
+        mission, _ = suite.LOCKED_FAMILIES['locked9_undulate'](np.random.default_rng([seed, 7]), 1800.0)
+        sched = mission['schedule']
+        steps = _steps(sched, 'depth_m')
+        assert sum(abs(d) > 1.0 for d, _ in steps) <= 5 and all(dt == 1.0 for _, dt in steps)
+        course = [abs(d) for d, _ in _steps(sched, 'heading_deg')]
+        assert course and all(29.9 <= d <= 150.1 for d in course)
+
+        mission, env = suite.LOCKED_FAMILIES['locked9_beam'](np.random.default_rng([seed, 7]), 1800.0)
+        sched = mission['schedule']
+        turn = _steps(sched, 'heading_deg')
+        assert turn and all(abs(abs(d) - 90.0) < 0.11 for d, _ in turn)
+        halves = [float(np.sign(d)) for d, _ in turn]
+        pairs = list(zip(halves[0::2], halves[1::2]))
+        assert len(pairs) >= 2 and all(a == b for a, b in pairs)                 # one way round a turn
+        assert all(a != b for (a, _), (b, _) in zip(pairs, pairs[1:]))           # the next the other way
+        assert all(4 <= p['depth_m'] <= 10 for p in sched if 'depth_m' in p)
+        assert env['waves']['significant_height_m'] >= 1.0 and env['current']['speed_mps'] >= 0.2
+        for p in sched:
+            if 'depth_m' in p:                  # a line begins: the waves come from abeam
+                off = (env['waves']['direction_deg'] - p['heading_deg']) % 180
+                assert abs(off - 90.0) < 0.11
 
     for run in suite.fault_runs('locked', suite.FULL_PLANS['locked'])[:12]:
         for config in suite.CONFIGS:
@@ -301,7 +350,7 @@ def test_the_locked_families_fly_their_shapes():
 
 def test_every_fin_and_direction_flies_several_families():
     """A size's runs come in rounds of the 8 fins and directions; round by round a fin and
-    direction goes through the families (14 in the development set, 3 locked): no family twice
+    direction goes through the families (17 in the development set, 3 locked): no family twice
     before every other, none left out of a size with as many rounds as families."""
     from collections import Counter
 

@@ -8,7 +8,7 @@ Three sets, disjoint in mission families and in seeds (DESIGN.md, "How results a
 * **dev** -- the development set, for tuning: :data:`DEV_FAMILIES`, seeds from
   :data:`DEV_SEED`;
 * **locked** -- the locked test set, run to report and never to tune: :data:`LOCKED_FAMILIES`
-  (other routes -- slaloms, surfacing for fixes, inspection by small corrections -- speeds
+  (other routes -- line tracking, undulation, shallow transects in beam seas -- speeds
   1.5-2.5 m/s, depths to 50 m, sea states to Hs 2.5 m and currents to 0.5 m/s), seeds from
   :data:`LOCKED_SEED`. When a change is made because of a locked result, the set is spent:
   draw a new one (change :data:`LOCKED_SEED` and the families) and say so in docs/evaluation.md.
@@ -30,9 +30,11 @@ from rudder_fd.fins import FINS
 
 TRAIN_SEED: Final[int] = 101
 DEV_SEED: Final[int] = 10_000
-LOCKED_SEED: Final[int] = 190_000
-"""The eighth locked set (families locked8_*: slaloms, surfacing for fixes, inspection by small
-corrections), drawn before any of its runs was analysed. The seventh (seed 170000, families
+LOCKED_SEED: Final[int] = 210_000
+"""The ninth locked set (families locked9_*: line tracking, undulation, shallow transects in beam
+seas), drawn before any of its runs was analysed. The eighth (seed 190000, families locked8_*:
+slaloms, surfacing for fixes, inspection by small corrections) was spent by moving its families
+into the development set after its fifth run. The seventh (seed 170000, families
 locked7_*: target pursuit, yo-yo profiles, S-turns) was spent by the revert that followed its
 fourth run, its families moved into the development set. The sixth (seed 150000, families locked6_*: figure eights,
 spirals, weaving) was spent by moving its families into the development set after its second run
@@ -473,7 +475,7 @@ def _dev_sturn(rng, duration):
     return _schedule_mission(points), _environment(rng, (0.0, 0.5), (0.0, 2.5))
 
 
-def _locked_slalom(rng, duration):
+def _dev_slalom(rng, duration):
     """Slalom: bursts of 60-240 s in which the heading setpoint (every 1 s) swings about the
     course by 5-15 deg with a period of 15-40 s, between straight holds of 30-150 s; each burst
     on a course 0-60 deg from the last, a new depth (4-50 m) after every 2-4 bursts and a new
@@ -508,7 +510,7 @@ def _locked_slalom(rng, duration):
     return _schedule_mission(points), _environment(rng, (0.0, 0.5), (0.0, 2.5))
 
 
-def _locked_popup(rng, duration):
+def _dev_popup(rng, duration):
     """Surfacing for fixes: cruise at 20-50 m, every 150-500 s a climb (the depth setpoint ramped
     every 1 s at 0.2-0.5 m/s) to 4-6 m, a hold there of 30-120 s in the waves, a course change of
     20-120 deg, and a dive at 0.2-0.5 m/s to a new cruise depth; a new speed (1.5-2.5 m/s) at
@@ -537,7 +539,7 @@ def _locked_popup(rng, duration):
     return _schedule_mission(points), _environment(rng, (0.0, 0.5), (0.0, 2.5))
 
 
-def _locked_inspect(rng, duration):
+def _dev_inspect(rng, duration):
     """Inspection by small corrections: heading steps of 3-25 deg and depth steps of 0.5-4 m
     (within 4-50 m), each at its own random times every 8-40 s; every 300-700 s a repositioning
     (a turn of 60-180 deg and a depth change of 10-30 m at once); every 60-300 s a new speed
@@ -572,6 +574,81 @@ def _locked_inspect(rng, duration):
             points.append(p)
         t += 1.0
     return _schedule_mission(points), _environment(rng, (0.0, 0.5), (0.0, 2.5))
+
+
+def _sines(rng: np.random.Generator, n: int, spread: float, periods: tuple[float, float]) -> Callable[[float], float]:
+    """A smooth random signal: ``n`` sines of random periods (s) and phases whose sum has the
+    standard deviation ``spread``."""
+    omega = 2 * math.pi / rng.uniform(*periods, size=n)
+    phase = rng.uniform(0, 2 * math.pi, size=n)
+    weight = rng.uniform(0.5, 1.0, size=n)
+    amp = spread * math.sqrt(2.0) * weight / math.sqrt(float(weight @ weight))
+    return lambda t: float(amp @ np.sin(omega * t + phase))
+
+
+def _locked_track(rng, duration):
+    """Line tracking (a pipeline or cable survey): the heading setpoint (every 1 s) follows a
+    line whose bearing meanders about its course (a sum of sines of spread 2-6 deg, periods of
+    20-120 s) and the depth setpoint follows the seabed at a fixed altitude (a sum of sines of
+    spread 1-4 m, periods of 60-300 s, about 15-40 m; within 4-50 m), both at once; every
+    400-900 s a new line (a turn of 90-180 deg), with a new speed (1.5-2.5 m/s)."""
+    course, t = float(rng.uniform(0, 360)), 0.0
+    points: list[dict[str, Any]] = []
+    while t < duration:
+        meander = _sines(rng, 3, float(rng.uniform(2, 6)), (20, 120))
+        seabed = _sines(rng, 3, float(rng.uniform(1, 4)), (60, 300))
+        mean_depth, end = float(rng.uniform(15, 40)), t + float(rng.uniform(400, 900))
+        p: dict[str, Any] = {'t_s': round(t, 1), 'speed_mps': round(float(rng.uniform(1.5, 2.5)), 2)}
+        while t < min(end, duration):
+            p['heading_deg'] = round((course + meander(t)) % 360, 1)
+            p['depth_m'] = round(min(50.0, max(4.0, mean_depth + seabed(t))), 1)
+            points.append(p)
+            t += 1.0
+            p = {'t_s': round(t, 1)}
+        course = (course + float(rng.choice((-1, 1))) * float(rng.uniform(90, 180))) % 360
+    return _schedule_mission(points), _environment(rng, (0.0, 0.5), (0.0, 2.5))
+
+
+def _locked_undulate(rng, duration):
+    """Undulation (a towed-profiler's path): the depth setpoint (every 1 s) swings by 2-8 m
+    with a period of 40-150 s about a mean depth of 10-40 m (and at least 4 m plus the swing),
+    on straight legs of 200-600 s joined by course changes of 30-150 deg; each leg its own mean
+    depth, swing and speed (1.5-2.5 m/s)."""
+    heading, t = float(rng.uniform(0, 360)), 0.0
+    points: list[dict[str, Any]] = []
+    while t < duration:
+        swing, period = float(rng.uniform(2, 8)), float(rng.uniform(40, 150))
+        mean_depth = float(rng.uniform(max(10.0, 4.0 + swing), 40))
+        start, end = t, t + float(rng.uniform(200, 600))
+        p: dict[str, Any] = {'t_s': round(t, 1), 'heading_deg': round(heading, 1),
+                             'speed_mps': round(float(rng.uniform(1.5, 2.5)), 2)}
+        while t < min(end, duration):
+            p['depth_m'] = round(mean_depth + swing * math.sin(2 * math.pi * (t - start) / period), 1)
+            points.append(p)
+            t += 1.0
+            p = {'t_s': round(t, 1)}
+        heading = (heading + float(rng.choice((-1, 1))) * float(rng.uniform(30, 150))) % 360
+    return _schedule_mission(points), _environment(rng, (0.0, 0.5), (0.0, 2.5))
+
+
+def _locked_beam(rng, duration):
+    """Shallow transects in beam seas: straight lines of 150-500 s at 4-10 m depth, each flown
+    back the other way (turns of 180 deg, alternately to port and starboard), with the waves
+    (Hs 1-2.5 m) from abeam and a current of 0.2-0.5 m/s; each line a new depth and speed
+    (1.5-2.5 m/s)."""
+    course, way, t = float(rng.uniform(0, 360)), float(rng.choice((-1, 1))), 0.0
+    points: list[dict[str, Any]] = []
+    while t < duration:
+        points.append({'t_s': round(t, 1), 'heading_deg': round(course, 1),
+                       'depth_m': round(float(rng.uniform(4, 10)), 1),
+                       'speed_mps': round(float(rng.uniform(1.5, 2.5)), 2)})
+        t += float(rng.uniform(150, 500))
+        course, way = (course + 180.0) % 360, -way
+        points.append({'t_s': round(t, 1), 'heading_deg': round((course - way * 90.0) % 360, 1)})
+        t += 20.0                          # the turn in two halves, so it goes round the chosen way
+    environment = _environment(rng, (0.2, 0.5), (1.0, 2.5))
+    environment['waves']['direction_deg'] = round((points[0]['heading_deg'] + float(rng.choice((-90, 90)))) % 360, 1)
+    return _schedule_mission(points), environment
 
 
 ENVELOPE_SEED: Final[int] = 20_000
@@ -619,7 +696,8 @@ DEV_FAMILIES: Final[dict[str, Family]] = {'dev_schedule': _dev_schedule, 'dev_la
                                           'dev_terrain': _dev_terrain, 'dev_eight': _dev_eight,
                                           'dev_spiral': _dev_spiral, 'dev_weave': _dev_weave,
                                           'dev_pursuit': _dev_pursuit, 'dev_sawtooth': _dev_sawtooth,
-                                          'dev_sturn': _dev_sturn}
+                                          'dev_sturn': _dev_sturn, 'dev_slalom': _dev_slalom,
+                                          'dev_popup': _dev_popup, 'dev_inspect': _dev_inspect}
 """dev_zigzag (rough-water zigzags) since the fourth run of the first locked set, dev_rough (hard
 turns with depth and speed changes in waves) since the first run of the second: their false
 alarms had no counterpart here; dev_transit (waypoint transits to 50 m depth in 0.2-0.5 m/s
@@ -635,13 +713,18 @@ remus100_roll: 7 of 21 15 deg deflections never named, the commands never holdin
 enough for a baseline), which nothing here resembled. dev_pursuit, dev_sawtooth and dev_sturn are
 the seventh locked set's (locked7_*), spent by the revert after its fourth run; moved here so its
 failures (5 deg deflections in manoeuvres: 18-25 of 32 per variant against 12-14 of 16 here) can
-be studied."""
-LOCKED_FAMILIES: Final[dict[str, Family]] = {'locked8_slalom': _locked_slalom, 'locked8_popup': _locked_popup,
-                                             'locked8_inspect': _locked_inspect}
-LOCKED_ROUTES: Final[str] = ('slaloms: bursts of short heading swings (5-15 deg, periods of 15-40 s) between straight holds, '
-                             'surfacing for fixes: climbs from 20-50 m to 4-6 m, holds there in the waves and dives back, '
-                             'inspection by small corrections: heading steps of 3-25 deg and depth steps of 0.5-4 m '
-                             'every 8-40 s, with repositionings')
+be studied. dev_slalom, dev_popup and dev_inspect are the eighth locked set's (locked8_*), spent
+after its fifth run by moving them here: there remus100 lost three 15 deg deflections to a wrong
+fin in the inspection family's short steps on both axes, which no family here had, and a change
+for them needs evidence of their kind. With them came two more rounds of 15 deg deflections (40 per
+variant, two or three in each family) and one healthy hour for each of the 17 families."""
+LOCKED_FAMILIES: Final[dict[str, Family]] = {'locked9_track': _locked_track, 'locked9_undulate': _locked_undulate,
+                                             'locked9_beam': _locked_beam}
+LOCKED_ROUTES: Final[str] = ('line tracking: the heading meandering about the line (2-6 deg) and the depth following '
+                             'a seabed (1-4 m) at once, new lines every 400-900 s, '
+                             'undulation: the depth swung by 2-8 m with periods of 40-150 s on straight legs, '
+                             'shallow transects in beam seas: lines at 4-10 m flown back and forth, Hs 1-2.5 m '
+                             'from abeam')
 """The locked families' routes, in words (docs/evaluation.md)."""
 FAMILIES: Final[dict[str, Family]] = {**DEV_FAMILIES, **LOCKED_FAMILIES}
 
@@ -678,7 +761,7 @@ class SetPlan:
 
 
 FULL_PLANS: Final[dict[str, SetPlan]] = {
-    'dev': SetPlan(((15.0, 3), (10.0, 2), (5.0, 2)), 2, 3, 3, 14, 3600.0),     # one healthy hour per family
+    'dev': SetPlan(((15.0, 5), (10.0, 2), (5.0, 2)), 2, 3, 3, 17, 3600.0),     # one healthy hour per family
     'locked': SetPlan(((15.0, 8), (10.0, 4), (5.0, 4)), 4, 6, 6, 10, 3600.0),
 }
 QUICK_PLANS: Final[dict[str, SetPlan]] = {

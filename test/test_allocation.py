@@ -246,19 +246,21 @@ def test_the_axis_evidence_needs_the_other_axis_beyond_significance_and_ignores_
 
 
 def _bottom_offset_under_elevator_sweep(offset_deg, sweep_deg, ticks, shift_deg=0.0, still_after=None,
-                                        roll_held=False, seed=11):
+                                        roll_held=False, seed=11, pitch_yaw=(0.5, 3.0)):
     """Feed a bottom-fin offset answered along its pattern while the elevators sweep together by
     ``sweep_deg`` (1.5 s period) about their trim shifted by ``shift_deg``, for ``ticks`` (the
     sweep stops after ``still_after`` ticks): (tick, decision) of the first decision, or None.
     Roll free, the roll residual shows the offset; roll held, the roll loop answers it (and no
-    fin's pattern is then the elevators' common mode, so the sweep is no fin's ramp)."""
+    fin's pattern is then the elevators' common mode, so the sweep is no fin's ramp).
+    ``pitch_yaw``: the pitch and yaw rate residuals (normalized) of the decision window."""
     alloc, iso, rng, base = _at_trim(seed, 120, roll_held)
     answered = base + np.radians(offset_deg) * alloc.compensation()[:, FINS.index('bottom')]
+    pitch, yaw = pitch_yaw
     if roll_held:
-        roll_res, z = 0.0, np.array([0.5, 0.5, 0.0, 3.0])
+        roll_res, z = 0.0, np.array([pitch, 0.5, 0.0, yaw])
     else:
         roll_res = _fin_roll_residual(offset_deg)
-        z = np.array([0.5, 4.0 * float(np.sign(roll_res)), 0.0, 3.0])
+        z = np.array([pitch, 4.0 * float(np.sign(roll_res)), 0.0, yaw])
     common = np.array([0.0, 0.0, 1.0, 1.0])
     for k in range(ticks):
         sweeping = still_after is None or k < still_after
@@ -299,6 +301,22 @@ def test_the_other_pairs_shift_still_counts_in_the_change_a_large_offset_must_ex
     cannot pass for one on this pair by its part in this plane."""
     first = _bottom_offset_under_elevator_sweep(15.0, 3.0, 60, shift_deg=shift_deg)
     assert (first if first is None else (first[1].fin, first[1].sign)) == expect
+
+
+@pytest.mark.parametrize('roll_held', [False, True])
+def test_a_large_offset_is_not_named_while_the_other_pair_steers_if_only_that_pairs_axis_stands_out(roll_held):
+    """While the elevators sweep, a rudder's 15 deg pattern is not named where the pitch residual
+    stands out and yaw lies quiet (AXIS_EVIDENCE): the elevators' movement is then more likely
+    the answer to a fault on them than a manoeuvre the predictor follows. Once they hold still,
+    the decision is made as ever (an offset that large is not held by the axis evidence)."""
+    pitch_only = (3.0, 0.5)
+    assert _bottom_offset_under_elevator_sweep(15.0, 3.0, 60, roll_held=roll_held, pitch_yaw=pitch_only) is None
+    k, found = _bottom_offset_under_elevator_sweep(15.0, 3.0, 80, still_after=40, roll_held=roll_held,
+                                                   pitch_yaw=pitch_only)
+    assert 40 <= k < 60 and (found.fin, found.sign) == ('bottom', 1)
+    both = (3.0, 1.2)                 # its own axis over a third of the other's: named meanwhile
+    k, found = _bottom_offset_under_elevator_sweep(15.0, 3.0, 60, roll_held=roll_held, pitch_yaw=both)
+    assert k == 14 and (found.fin, found.sign) == ('bottom', 1)
 
 
 def test_roll_held_a_large_offset_is_named_while_the_elevators_sweep_and_a_smaller_one_after():

@@ -375,12 +375,14 @@ I_PITCH, I_ROLL, I_YAW_ACC, I_YAW_RATE = range(4)
 residual, threshold and z vector); the monitor takes them from here."""
 
 AXIS_EVIDENCE: Final[float] = 3.0
-"""A decision whose offset estimate is under ``hold_below_deg`` is not named on a fin whose own
-held axis (pitch or yaw, from the fin geometry) shows a mean normalized residual of at most a
-third of the other axis's, where that one is beyond ``significance`` (dimensionless ratio). A fin's offset pushes
-its own axis, which the predictor, fed the commands, does not expect; a manoeuvre on the other
-axis that the predictor follows less well moves the other pair's commands and that axis's
-residual. Only the residuals' magnitudes count: their signs on a held axis follow the closed
+"""A decision whose offset estimate is under ``hold_below_deg``, or one made while the other pair
+steers (:data:`IN_PLANE_MIN_DEG`), is not named on a fin whose own held axis (pitch or yaw, from
+the fin geometry) shows a mean normalized residual of at most a third of the other axis's, where
+that one is beyond ``significance`` (dimensionless ratio). A fin's offset pushes its own axis,
+which the predictor, fed the commands, does not expect; a manoeuvre on the other axis that the
+predictor follows less well moves the other pair's commands and that axis's residual. While the
+other pair steers, its movement is taken for a manoeuvre the predictor follows; an unexpected
+motion on that axis alone says it is the answer to a fault on that pair instead. Only the residuals' magnitudes count: their signs on a held axis follow the closed
 loop. Development set, 5-15 deg deflections of the four variants, the first three decisions
 after each onset: the ratio held in 9 runs for a decision on the wrong fin pair and in 3 for
 one on the right pair (two of those 15 deg, which the size limit spares). 3 chosen before
@@ -688,9 +690,9 @@ class Isolator:
             return None           # (only without an amplitude, which is set here)
         if abs(offset) < cfg.min_offset_deg:
             return None
-        if abs(offset) < cfg.hold_below_deg and self._other_axis(fin, zbar):
-            return None           # the change lies on this pair, the unexpected motion on the other
         in_plane = self._in_plane_only(fin)
+        if (abs(offset) < cfg.hold_below_deg or in_plane) and self._other_axis(fin, zbar):
+            return None           # the change lies on this pair, the unexpected motion on the other
         if in_plane and abs(offset) < IN_PLANE_MIN_DEG:
             return None           # the other pair manoeuvres: only a large offset is named meanwhile
         self._choice = (fin, sign)

@@ -256,6 +256,17 @@ def test_the_seventh_locked_sets_families_fly_their_shapes():
         assert len(set(signs)) == 2                                       # turns both ways round
 
 
+def _within_the_envelope(mission, env):
+    """Assert a family's draw keeps to the envelope (currents to 0.5 m/s, Hs to 2.5 m, depths
+    4-50 m, speeds 1.5-2.5 m/s) with its setpoints in time order; return its schedule."""
+    sched = mission['schedule']
+    assert env['current']['speed_mps'] <= 0.5 and env['waves']['significant_height_m'] <= 2.5
+    assert all(4 <= p['depth_m'] <= 50 for p in sched if 'depth_m' in p)
+    assert all(1.5 <= p['speed_mps'] <= 2.5 for p in sched if 'speed_mps' in p)
+    assert [p['t_s'] for p in sched] == sorted({p['t_s'] for p in sched})
+    return sched
+
+
 def test_the_eighth_locked_sets_families_fly_their_shapes():
     """The development families dev_slalom, dev_popup and dev_inspect (the eighth locked set's).
     Slalom: heading swings every 1 s of at most 15 deg about a course (steps no larger than the
@@ -268,12 +279,7 @@ def test_the_eighth_locked_sets_families_fly_their_shapes():
 
     for seed in range(5):
         for family in ('dev_slalom', 'dev_popup', 'dev_inspect'):
-            mission, env = suite.DEV_FAMILIES[family](np.random.default_rng([seed, 7]), 1800.0)
-            sched = mission['schedule']
-            assert env['current']['speed_mps'] <= 0.5 and env['waves']['significant_height_m'] <= 2.5
-            assert all(4 <= p['depth_m'] <= 50 for p in sched if 'depth_m' in p)
-            assert all(1.5 <= p['speed_mps'] <= 2.5 for p in sched if 'speed_mps' in p)
-            assert [p['t_s'] for p in sched] == sorted({p['t_s'] for p in sched})
+            _within_the_envelope(*suite.DEV_FAMILIES[family](np.random.default_rng([seed, 7]), 1800.0))
 
         mission, _ = suite.DEV_FAMILIES['dev_slalom'](np.random.default_rng([seed, 7]), 1800.0)
         swings = [d for d, dt in _steps(mission['schedule'], 'heading_deg') if dt == 1.0]
@@ -295,8 +301,8 @@ def test_the_eighth_locked_sets_families_fly_their_shapes():
 
 
 def test_the_locked_families_fly_their_shapes():
-    """Line tracking: heading and depth setpoints every 1 s, the heading within 6 sigma of its
-    2-6 deg meander (but for a new line's 90-180 deg turn) and the depth within 4-50 m, both
+    """Line tracking: heading and depth setpoints every 1 s, the heading moving at most 4.7 deg
+    a second (but where a new line begins, with its turn) and the depth within 4-50 m, both
     moving at once; undulation: the depth swung every 1 s by 2-8 m about a leg's mean, course
     changes of 30-150 deg between legs; beam seas: 180 deg reversals in two 90 deg halves,
     alternating sides, at 4-10 m, Hs 1-2.5 m from abeam of every line, a current of 0.2-0.5 m/s.
@@ -306,27 +312,26 @@ def test_the_locked_families_fly_their_shapes():
 
     for seed in range(5):
         for family in suite.LOCKED_FAMILIES:
-            mission, env = suite.LOCKED_FAMILIES[family](np.random.default_rng([seed, 7]), 1800.0)
-            sched = mission['schedule']
-            assert env['current']['speed_mps'] <= 0.5 and env['waves']['significant_height_m'] <= 2.5
-            assert all(4 <= p['depth_m'] <= 50 for p in sched if 'depth_m' in p)
-            assert all(1.5 <= p['speed_mps'] <= 2.5 for p in sched if 'speed_mps' in p)
-            assert [p['t_s'] for p in sched] == sorted({p['t_s'] for p in sched})
+            sched = _within_the_envelope(*suite.LOCKED_FAMILIES[family](np.random.default_rng([seed, 7]), 1800.0))
             assert sched[0]['t_s'] == 0.0 and {'heading_deg', 'depth_m', 'speed_mps'} <= set(sched[0])
 
         mission, _ = suite.LOCKED_FAMILIES['locked9_track'](np.random.default_rng([seed, 7]), 1800.0)
         sched = mission['schedule']
         assert len(sched) == 1800 and all({'heading_deg', 'depth_m'} <= set(p) for p in sched)
-        turns = [abs(d) for d, _ in _steps(sched, 'heading_deg')]
-        assert sum(d > 80 for d in turns) <= 4 and max(d for d in turns if d <= 80) <= 3.0
+        lines = [k for k, p in enumerate(sched) if 'speed_mps' in p]           # where each line begins
+        steps = [abs(d) for d, _ in _steps(sched, 'heading_deg')]
+        # three sines of spread 6 deg at most: amplitudes summing to 6 sqrt(2) sqrt(3) deg, periods of 20 s
+        # or more, so at most 4.62 deg a second
+        assert 1 <= len(lines) <= 5 and max(d for k, d in enumerate(steps) if k + 1 not in lines) <= 4.7
         assert np.ptp([p['depth_m'] for p in sched]) >= 2.0
 
         mission, _ = suite.LOCKED_FAMILIES['locked9_undulate'](np.random.default_rng([seed, 7]), 1800.0)
         sched = mission['schedule']
         steps = _steps(sched, 'depth_m')
-        assert sum(abs(d) > 1.0 for d, _ in steps) <= 5 and all(dt == 1.0 for _, dt in steps)
         course = [abs(d) for d, _ in _steps(sched, 'heading_deg')]
         assert course and all(29.9 <= d <= 150.1 for d in course)
+        # within a leg the swing moves at most 2 pi 8 m / 40 s; only a new leg's mean steps further
+        assert all(dt == 1.0 for _, dt in steps) and sum(abs(d) > 1.31 for d, _ in steps) <= len(course)
 
         mission, env = suite.LOCKED_FAMILIES['locked9_beam'](np.random.default_rng([seed, 7]), 1800.0)
         sched = mission['schedule']

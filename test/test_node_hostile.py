@@ -150,6 +150,8 @@ def test_one_rogue_old_stamp_keeps_the_fault_and_a_loop_still_resets(ros, monito
     before = ros.diagnostics[-1][3]          # counters of the whole module (the flood's drops too)
     resets = before['resets']                # the previous bag began at the same stamp: a jump
     rogue = ros.node.create_publisher(Imu, 'ahrs/imu', qos_profile_sensor_data)
+    # best effort: a sample published before discovery has matched the monitor's reader is lost
+    ros.spin_until(lambda: rogue.get_subscription_count() > 0, 10, "the monitor's match of the rogue publisher")
     msg = Imu()
     msg.orientation.w = 1.0
     msg.linear_acceleration.z = 9.81
